@@ -1,0 +1,1 @@
+"""Engines that run a simulation. ``reference`` is the compiled lock-step oracle."""

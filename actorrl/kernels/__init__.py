@@ -1,0 +1,1 @@
+"""Compiled (numba) kernels shared by every engine: randomness, steps, synchronisation."""

@@ -1,0 +1,103 @@
+"""Extended Value Iteration (Algorithm 3; the inner maximisation of Jaksch et al. 2010).
+
+For each pair the optimistic next-state law puts ``d / 2`` extra mass on the best-valued
+state (capped at 1) and removes the excess from the worst-valued states first. States
+are ranked by value with a stable sort (ties: lowest state index ranks higher). Each
+iteration costs O(S^2 A) plus one sort; ``u`` is shifted so that ``min u = 0``; the
+loop stops when ``span(u_{i+1} - u_i) < eps``; ties between actions go to the lowest
+index. Reaching ``max_iter`` is reported as a negative iteration count.
+"""
+
+from __future__ import annotations
+
+import numba as nb
+import numpy as np
+
+DEFAULT_MAX_ITER = 100_000
+
+
+@nb.njit(cache=True, inline="always")
+def _optimistic_value(
+    p_row: np.ndarray, radius: float, u: np.ndarray, order: np.ndarray
+) -> float:
+    """``max p . u`` over laws within L1 distance ``radius`` of ``p_row`` (O(S))."""
+    n = u.shape[0]
+    best = order[0]
+    value = 0.0
+    mass = 0.0
+    for s in range(n):
+        value += p_row[s] * u[s]
+        mass += p_row[s]
+    add = min(1.0 - p_row[best], 0.5 * radius)
+    value += add * u[best]
+    excess = mass + add - 1.0
+    k = n - 1
+    while excess > 0.0 and k > 0:
+        j = order[k]
+        take = min(p_row[j], excess)
+        value -= take * u[j]
+        excess -= take
+        k -= 1
+    return value
+
+
+@nb.njit(cache=True)
+def optimistic_distribution(p_row: np.ndarray, radius: float, u: np.ndarray) -> np.ndarray:
+    """The maximising law of the inner problem (for inspection and tests)."""
+    n = u.shape[0]
+    order = np.argsort(-u, kind="mergesort")
+    p = p_row.copy()
+    best = order[0]
+    add = min(1.0 - p_row[best], 0.5 * radius)
+    p[best] += add
+    excess = p.sum() - 1.0
+    k = n - 1
+    while excess > 0.0 and k > 0:
+        j = order[k]
+        take = min(p[j], excess)
+        p[j] -= take
+        excess -= take
+        k -= 1
+    return p
+
+
+@nb.njit(cache=True)
+def extended_value_iteration(
+    p_hat: np.ndarray,
+    d: np.ndarray,
+    r_tilde: np.ndarray,
+    eps: float,
+    max_iter: int = DEFAULT_MAX_ITER,
+) -> tuple[np.ndarray, int, np.ndarray]:
+    """``(policy, iterations, u)``: an ``eps``-optimal policy of the extended MDP.
+
+    ``iterations`` is negative (``-max_iter``) when the cap stopped the loop.
+    """
+    n_states, n_actions = r_tilde.shape
+    u = np.zeros(n_states)
+    u_next = np.empty(n_states)
+    policy = np.zeros(n_states, dtype=np.int64)
+    for it in range(1, max_iter + 1):
+        order = np.argsort(-u, kind="mergesort")
+        for s in range(n_states):
+            best_value = -np.inf
+            best_action = 0
+            for a in range(n_actions):
+                q = r_tilde[s, a] + _optimistic_value(p_hat[s, a], d[s, a], u, order)
+                if q > best_value:
+                    best_value = q
+                    best_action = a
+            u_next[s] = best_value
+            policy[s] = best_action
+        lo = np.inf
+        hi = -np.inf
+        for s in range(n_states):
+            diff = u_next[s] - u[s]
+            lo = min(lo, diff)
+            hi = max(hi, diff)
+        shift = u_next.min()
+        for s in range(n_states):
+            u[s] = u_next[s] - shift
+        if hi - lo < eps:
+            return policy, it, u
+    return policy, -max_iter, u

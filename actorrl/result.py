@@ -1,0 +1,91 @@
+"""The result of one simulated run, identical in shape for every engine."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+
+def theorem2_bound(agents: int, n_states: int, n_actions: int, horizon: float) -> float:
+    """Theorem 2's bound ``1 + 2MAS + MAS log2(MT)`` on dist-UCRL's sync rounds."""
+    mas = agents * n_actions * n_states
+    return 1.0 + 2.0 * mas + mas * math.log2(max(agents * horizon, 1.0))
+
+
+def checkpoint_steps(horizon: int, n_checkpoints: int) -> np.ndarray:
+    """Up to ``n_checkpoints`` evenly spaced integer times ending at ``horizon``."""
+    n = min(n_checkpoints, horizon)
+    return np.unique(np.ceil(np.linspace(horizon / n, horizon, n)).astype(np.int64))
+
+
+@dataclass(frozen=True, eq=False)
+class SimulationResult:
+    """What a run produced.
+
+    ``regret`` and ``pseudo_regret`` have shape ``(M, C)``: agent ``i``'s cumulative
+    realized (resp. expected-reward) regret ``rho* n_i(t) - R_i(t)`` at each simulated time
+    ``checkpoints[c]``, where ``n_i(t)`` counts the steps it completed by ``t``.
+    ``average_regret`` is their mean over agents, the paper's ``Delta / M``.
+    Sync ``k`` (0-based) happened at simulated time ``sync_times[k]`` after
+    ``sync_samples[k]`` samples in total, and installed ``policies[k]``.
+    """
+
+    algorithm: str
+    engine: str
+    mode: str
+    agents: int
+    horizon: float
+    seed: int
+    n_states: int
+    n_actions: int
+    optimal_gain: float
+    checkpoints: np.ndarray
+    regret: np.ndarray
+    pseudo_regret: np.ndarray
+    sync_times: np.ndarray
+    sync_samples: np.ndarray
+    policies: np.ndarray
+    steps: np.ndarray
+    triggers: np.ndarray
+    evi_iterations: np.ndarray
+    messages: dict[str, int] = field(default_factory=dict)
+    bytes: dict[str, int] = field(default_factory=dict)
+    wasted_steps: int = 0
+
+    @property
+    def sync_rounds(self) -> int:
+        """Number of synchronisations (epochs), the initial one included."""
+        return int(self.sync_times.shape[0])
+
+    @property
+    def average_regret(self) -> np.ndarray:
+        """Per-agent average realized regret ``Delta(t) / M`` at each checkpoint."""
+        return self.regret.mean(axis=0)
+
+    @property
+    def average_pseudo_regret(self) -> np.ndarray:
+        """Per-agent average pseudo regret at each checkpoint."""
+        return self.pseudo_regret.mean(axis=0)
+
+    @property
+    def total_messages(self) -> int:
+        return int(sum(self.messages.values()))
+
+    @property
+    def total_bytes(self) -> int:
+        return int(sum(self.bytes.values()))
+
+    @property
+    def evi_capped(self) -> int:
+        """How many EVI calls stopped at the iteration cap instead of converging."""
+        return int(np.count_nonzero(self.evi_iterations < 0))
+
+    def theorem2_bound(self) -> float:
+        """Theorem 2's bound on the rounds of an equal-speed dist-UCRL run like this one."""
+        return theorem2_bound(self.agents, self.n_states, self.n_actions, self.horizon)
+
+    def rounds_until(self, times: np.ndarray) -> np.ndarray:
+        """Number of syncs that happened at or before each of ``times``."""
+        return np.searchsorted(self.sync_times, np.asarray(times), side="right")

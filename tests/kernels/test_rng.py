@@ -1,0 +1,46 @@
+"""Counter-based streams: pure functions of (seed, agent, step, slot), well spread."""
+
+from __future__ import annotations
+
+import numba as nb
+import numpy as np
+from hypothesis import given
+from hypothesis import strategies as st
+
+from actorrl.kernels.rng import step_key, uniform, uniforms
+
+
+@nb.njit(cache=True)
+def _grid(seed, agents, steps, slot):
+    out = np.empty((agents, steps))
+    for i in range(agents):
+        for n in range(steps):
+            out[i, n] = uniform(step_key(seed, i, n), slot)
+    return out
+
+
+@given(st.integers(0, 2**63 - 1), st.integers(0, 10_000), st.integers(0, 10**9), st.integers(0, 3))
+def test_draws_are_pure_functions_in_unit_interval(seed, agent, step, slot):
+    u = uniforms(seed, agent, step, slot)
+    assert 0.0 <= u < 1.0
+    assert u == uniforms(seed, agent, step, slot)
+
+
+def test_draws_are_uniform_and_uncorrelated():
+    grid = _grid(7, 64, 4096, 0)
+    flat = grid.ravel()
+    hist, _ = np.histogram(flat, bins=64, range=(0, 1))
+    expected = flat.size / 64
+    chi2 = ((hist - expected) ** 2 / expected).sum()
+    assert chi2 < 120  # 63 dof: p < 1e-4 above this
+    assert abs(flat.mean() - 0.5) < 0.003
+    # consecutive steps and neighbouring agents are uncorrelated
+    assert abs(np.corrcoef(grid[:, 1:].ravel(), grid[:, :-1].ravel())[0, 1]) < 0.01
+    assert abs(np.corrcoef(grid[1:].ravel(), grid[:-1].ravel())[0, 1]) < 0.01
+
+
+def test_seeds_agents_and_slots_give_different_streams():
+    a, b, c = _grid(0, 4, 256, 0), _grid(1, 4, 256, 0), _grid(0, 4, 256, 1)
+    assert not np.array_equal(a, b)
+    assert not np.array_equal(a, c)
+    assert len(np.unique(a)) == a.size

@@ -1,0 +1,1 @@
+"""Slow, obviously-correct re-implementations used only as test oracles."""
