@@ -1,8 +1,12 @@
 """actorrl: communication-efficient parallel reinforcement learning (dist-UCRL)."""
 
-from actorrl import envs, solve
-from actorrl.result import SimulationResult
-from actorrl.simulate import ALGORITHMS, simulate
+from actorrl._numba_cache import configure as _configure_numba_cache
+
+_configure_numba_cache()
+
+from actorrl import envs, solve  # noqa: E402
+from actorrl.result import SimulationResult  # noqa: E402
+from actorrl.simulate import ALGORITHMS, simulate  # noqa: E402
 
 __all__ = ["ALGORITHMS", "SimulationResult", "envs", "simulate", "solve"]
 __version__ = "0.1.0"

@@ -6,6 +6,11 @@ are ranked by value with a stable sort (ties: lowest state index ranks higher). 
 iteration costs O(S^2 A) plus one sort; ``u`` is shifted so that ``min u = 0``; the
 loop stops when ``span(u_{i+1} - u_i) < eps``; ties between actions go to the lowest
 index. Reaching ``max_iter`` is reported as a negative iteration count.
+
+Ties are judged with a relative tolerance, ``TIE_TOLERANCE``: an action replaces the
+best so far only if its value is larger by more than that. Exactly tied values in exact
+arithmetic (common: every unvisited pair is equally optimistic) then select the lowest
+index whatever the rounding of the summation order.
 """
 
 from __future__ import annotations
@@ -14,6 +19,7 @@ import numba as nb
 import numpy as np
 
 DEFAULT_MAX_ITER = 100_000
+TIE_TOLERANCE = 1e-12
 
 
 @nb.njit(cache=True, inline="always")
@@ -80,11 +86,11 @@ def extended_value_iteration(
     for it in range(1, max_iter + 1):
         order = np.argsort(-u, kind="mergesort")
         for s in range(n_states):
-            best_value = -np.inf
+            best_value = r_tilde[s, 0] + _optimistic_value(p_hat[s, 0], d[s, 0], u, order)
             best_action = 0
-            for a in range(n_actions):
+            for a in range(1, n_actions):
                 q = r_tilde[s, a] + _optimistic_value(p_hat[s, a], d[s, a], u, order)
-                if q > best_value:
+                if q > best_value + TIE_TOLERANCE * (1.0 + abs(best_value)):
                     best_value = q
                     best_action = a
             u_next[s] = best_value

@@ -50,7 +50,11 @@ def test_inner_maximisation_matches_linear_program(problem):
     assert np.all(p >= -1e-12)
     assert p.sum() == pytest.approx(1.0, abs=1e-12)
     assert np.abs(p - p_hat).sum() <= radius + 1e-9
-    assert p @ u == pytest.approx(_lp_optimistic_value(p_hat, radius, u), abs=1e-8)
+    # HiGHS solves to about 1e-7; the exact vertex optimum is checked where enumerable.
+    assert p @ u == pytest.approx(_lp_optimistic_value(p_hat, radius, u), abs=1e-6)
+    if len(u) <= 3:
+        best_vertex = max(v @ u for v in _polytope_vertices(p_hat, radius))
+        assert p @ u == pytest.approx(best_vertex, abs=1e-9)
 
 
 def test_inner_maximisation_moves_mass_from_worst_states_first():

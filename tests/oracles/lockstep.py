@@ -33,7 +33,7 @@ def textbook_evi(p_hat, d, r_tilde, eps, max_iter=100_000):
                     p[j] = max(0.0, 1.0 - (sum(p) - p[j]))
                     lo -= 1
                 q = r_tilde[s, a] + sum(p[j] * u[j] for j in range(n_states))
-                if q > best_q:
+                if a == 0 or q > best_q + 1e-12 * (1.0 + abs(best_q)):  # ties: lowest index
                     best_q, best_a = q, a
             new_u[s] = best_q
             policy[s] = best_a

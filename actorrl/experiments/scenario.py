@@ -1,0 +1,371 @@
+"""Scenario files: a TOML description of a sweep, decoded and validated.
+
+A scenario names one environment and the axes of a sweep (algorithms x agents x seeds)::
+
+    name = "riverswim6"
+    description = "RiverSwim with 6 states (paper Section 7)"
+
+    [environment]
+    kind = "riverswim"     # riverswim | gridworld | garnet; other keys are constructor arguments
+    n_states = 6
+
+    [run]
+    algorithms = ["dist-ucrl", "mod-ucrl2"]
+    agents = [1, 4, 16]    # default [1]
+    seeds = 5              # seeds 0..4, or an explicit list such as [3, 7]; default 1
+    horizon = 100000       # simulated time T
+    engine = "reference"   # default "reference"
+    period = 1000          # steps between syncs; required by (and only used by) "periodic"
+    checkpoints = 200      # regret is recorded at this many evenly spaced times (optional)
+
+    [output]
+    dir = "results/riverswim6"   # default results/<name>
+
+Every problem is reported as a :class:`ScenarioError` naming the file, the key path
+(``run.agents[1]``), what is wrong and, where it helps, the allowed values. Loading a
+scenario builds its environment once (to check the parameters) and writes nothing.
+"""
+
+from __future__ import annotations
+
+import inspect
+import math
+import re
+from collections.abc import Callable, Sequence
+from pathlib import Path
+from typing import Any
+
+import msgspec
+
+from actorrl.simulate import ALGORITHMS, ENGINES
+
+ENVIRONMENTS: tuple[str, ...] = ("riverswim", "gridworld", "garnet")
+SINGLE_AGENT: frozenset[str] = frozenset({"ucrl2"})
+
+
+class ScenarioError(ValueError):
+    """An invalid scenario: the message names the file, the key path and the problem."""
+
+    def __init__(self, source: str, path: str, problem: str) -> None:
+        self.source = source
+        self.path = path
+        self.problem = problem
+        where = f"{source}: {path}: " if path else f"{source}: "
+        super().__init__(where + problem)
+
+
+class EnvironmentSpec(msgspec.Struct, frozen=True):
+    """An environment constructor of :mod:`actorrl.envs` and its keyword arguments."""
+
+    kind: str
+    params: dict[str, Any] = msgspec.field(default_factory=dict)
+
+    def constructor(self) -> Callable[..., Any]:
+        """The ``actorrl.envs`` function that builds this environment."""
+        from actorrl import envs
+
+        return getattr(envs, self.kind)
+
+    def build(self) -> Any:
+        """Build the MDP (a fresh ``TabularMDP``)."""
+        return self.constructor()(**self.params)
+
+    def label(self) -> str:
+        """A short description such as ``riverswim(n_states=6)``."""
+        args = ", ".join(f"{k}={v!r}" for k, v in self.params.items())
+        return f"{self.kind}({args})"
+
+
+class RunConfig(msgspec.Struct, frozen=True, forbid_unknown_fields=True, kw_only=True):
+    """The ``[run]`` table: the axes of the sweep and the settings shared by every run."""
+
+    algorithms: tuple[str, ...]
+    horizon: int | float
+    agents: tuple[int, ...] = (1,)
+    seeds: int | tuple[int, ...] = 1
+    engine: str = "reference"
+    period: int | None = None
+    checkpoints: int | None = None
+
+    @property
+    def seed_values(self) -> tuple[int, ...]:
+        """The seeds to run: ``0..N-1`` when ``seeds`` is a count, else the list itself."""
+        if isinstance(self.seeds, int):
+            return tuple(range(self.seeds))
+        return self.seeds
+
+
+class OutputConfig(msgspec.Struct, frozen=True, forbid_unknown_fields=True, kw_only=True):
+    """The ``[output]`` table."""
+
+    dir: str | None = None
+
+
+class _ScenarioFile(msgspec.Struct, forbid_unknown_fields=True, kw_only=True):
+    """The top level of a scenario file, as written."""
+
+    environment: dict[str, Any]
+    run: RunConfig
+    name: str | None = None
+    description: str = ""
+    output: OutputConfig = msgspec.field(default_factory=OutputConfig)
+
+
+_TABLES: dict[str, type[msgspec.Struct]] = {
+    "": _ScenarioFile,
+    "run": RunConfig,
+    "output": OutputConfig,
+}
+
+
+class Scenario(msgspec.Struct, frozen=True, kw_only=True):
+    """A validated scenario: what to run and where to write the results."""
+
+    name: str
+    environment: EnvironmentSpec
+    run: RunConfig
+    out_dir: str
+    description: str = ""
+    source: str = "<scenario>"
+
+    def with_overrides(
+        self,
+        *,
+        seeds: int | None = None,
+        horizon: float | None = None,
+        out_dir: str | Path | None = None,
+    ) -> Scenario:
+        """A copy with command-line overrides applied, validated like the file itself."""
+        run = self.run
+        if seeds is not None:
+            run = msgspec.structs.replace(run, seeds=seeds)
+        if horizon is not None:
+            run = msgspec.structs.replace(run, horizon=_as_number(horizon))
+        _check_run(run, self.source)
+        out = self.out_dir if out_dir is None else str(out_dir)
+        return msgspec.structs.replace(self, run=run, out_dir=out)
+
+    def to_dict(self) -> dict[str, Any]:
+        """The scenario in its file layout (all defaults filled in), e.g. for provenance."""
+        return {
+            "name": self.name,
+            "description": self.description,
+            "environment": {"kind": self.environment.kind, **self.environment.params},
+            "run": msgspec.to_builtins(self.run),
+            "output": {"dir": self.out_dir},
+        }
+
+
+def load(path: str | Path) -> Scenario:
+    """Read and validate a scenario file."""
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as exc:
+        reason = exc.strerror if isinstance(exc, OSError) and exc.strerror else str(exc)
+        raise ScenarioError(str(path), "", f"cannot read scenario file: {reason}") from None
+    return loads(text, source=str(path), default_name=path.stem)
+
+
+def loads(text: str, *, source: str = "<scenario>", default_name: str = "scenario") -> Scenario:
+    """Validate a scenario given as TOML text; ``source`` names it in error messages."""
+    try:
+        raw = msgspec.toml.decode(text, type=_ScenarioFile)
+    except msgspec.ValidationError as exc:
+        raise _translate(exc, source) from None
+    except msgspec.DecodeError as exc:
+        raise ScenarioError(source, "", f"invalid TOML: {exc}") from None
+    name = default_name if raw.name is None else raw.name
+    if not name.strip():
+        raise ScenarioError(source, "name", "must not be empty")
+    environment = _check_environment(raw.environment, source)
+    run = msgspec.structs.replace(raw.run, horizon=_as_number(raw.run.horizon))
+    _check_run(run, source)
+    out_dir = raw.output.dir if raw.output.dir is not None else f"results/{name}"
+    if not out_dir.strip():
+        raise ScenarioError(source, "output.dir", "must not be empty")
+    return Scenario(
+        name=name,
+        description=raw.description,
+        environment=environment,
+        run=run,
+        out_dir=out_dir,
+        source=source,
+    )
+
+
+# -- translation of msgspec's messages -----------------------------------------------------
+
+_MSGSPEC_ERROR = re.compile(r"^(?P<what>.*?)(?: - at `\$(?P<path>[^`]*)`)?$")
+_UNKNOWN = re.compile(r"Object contains unknown field `(?P<key>[^`]*)`")
+_MISSING = re.compile(r"Object missing required field `(?P<key>[^`]*)`")
+_EXPECTED = re.compile(r"Expected `(?P<want>[^`]*)`, got `(?P<got>[^`]*)`")
+_TOML_TYPES = {"object": "table", "array": "array", "null": None, "str": "string"}
+
+
+def _translate(exc: msgspec.ValidationError, source: str) -> ScenarioError:
+    """Rewrite a msgspec validation message as a ``ScenarioError`` with a key path."""
+    match = _MSGSPEC_ERROR.match(str(exc))
+    what = match["what"] if match else str(exc)
+    table = (match["path"] or "").lstrip(".") if match else ""
+    if unknown := _UNKNOWN.match(what):
+        key = unknown["key"]
+        return ScenarioError(
+            source, _join(table, key), f"unknown key; allowed: {_allowed_keys(table)}"
+        )
+    if missing := _MISSING.match(what):
+        return ScenarioError(source, _join(table, missing["key"]), "missing required key")
+    if expected := _EXPECTED.match(what):
+        want = " or ".join(_toml_types(expected["want"]))
+        got = _toml_types(expected["got"])[0]
+        return ScenarioError(source, table, f"expected {want}, got {got}")
+    return ScenarioError(source, table, what)
+
+
+def _toml_types(spec: str) -> list[str]:
+    names = (t.strip() for t in spec.split("|"))
+    return [_TOML_TYPES.get(n, n) for n in names if _TOML_TYPES.get(n, n) is not None]
+
+
+def _allowed_keys(table: str) -> str:
+    struct = _TABLES.get(table)
+    if struct is None:
+        return "?"
+    return ", ".join(f.encode_name for f in msgspec.structs.fields(struct))
+
+
+def _join(table: str, key: str) -> str:
+    return f"{table}.{key}" if table else key
+
+
+# -- semantic checks -----------------------------------------------------------------------
+
+
+def _check_environment(table: dict[str, Any], source: str) -> EnvironmentSpec:
+    """Check ``[environment]`` and build it once so that bad parameters fail at load time."""
+    if "kind" not in table:
+        raise ScenarioError(
+            source, "environment.kind", f"missing required key; allowed: {', '.join(ENVIRONMENTS)}"
+        )
+    kind = table["kind"]
+    if kind not in ENVIRONMENTS:
+        raise ScenarioError(
+            source,
+            "environment.kind",
+            f"unknown environment {kind!r}; allowed: {', '.join(ENVIRONMENTS)}",
+        )
+    spec = EnvironmentSpec(kind, {k: v for k, v in table.items() if k != "kind"})
+    constructor = spec.constructor()
+    _check_parameters(constructor, spec, source)
+    try:
+        spec.build()
+    except (ValueError, TypeError) as exc:
+        raise ScenarioError(source, "environment", f"{kind}: {exc}") from None
+    return spec
+
+
+def _check_parameters(constructor: Callable[..., Any], spec: EnvironmentSpec, source: str) -> None:
+    """Unknown and missing constructor arguments, named by their key."""
+    params = [
+        p
+        for p in inspect.signature(constructor).parameters.values()
+        if p.kind is not inspect.Parameter.VAR_POSITIONAL
+    ]
+    if not any(p.kind is inspect.Parameter.VAR_KEYWORD for p in params):
+        names = [p.name for p in params]
+        for key in spec.params:
+            if key not in names:
+                allowed = ", ".join(["kind", *names])
+                raise ScenarioError(
+                    source,
+                    f"environment.{key}",
+                    f"unknown parameter of {spec.kind}; allowed: {allowed}",
+                )
+    for p in params:
+        required = p.default is inspect.Parameter.empty and p.kind is not p.VAR_KEYWORD
+        if required and p.name not in spec.params:
+            raise ScenarioError(
+                source, f"environment.{p.name}", f"missing required parameter of {spec.kind}"
+            )
+
+
+def _check_run(run: RunConfig, source: str) -> None:
+    """Check the values of ``[run]`` (their types were checked by msgspec)."""
+    _check_choices(run.algorithms, "run.algorithms", "algorithm", ALGORITHMS, source)
+    _check_positive_list(run.agents, "run.agents", source)
+    _check_seeds(run.seeds, source)
+    if not (math.isfinite(run.horizon) and run.horizon >= 1):
+        raise ScenarioError(
+            source, "run.horizon", f"must be a number >= 1 (simulated time), got {run.horizon}"
+        )
+    if run.engine not in ENGINES:
+        raise ScenarioError(
+            source, "run.engine", f"unknown engine {run.engine!r}; allowed: {', '.join(ENGINES)}"
+        )
+    if run.period is not None and run.period < 1:
+        raise ScenarioError(source, "run.period", f"must be >= 1 (steps), got {run.period}")
+    if run.checkpoints is not None and run.checkpoints < 2:
+        raise ScenarioError(source, "run.checkpoints", f"must be >= 2, got {run.checkpoints}")
+    if "periodic" in run.algorithms and run.period is None:
+        raise ScenarioError(source, "run.period", "required by algorithm 'periodic'")
+    for algorithm in SINGLE_AGENT.intersection(run.algorithms):
+        for i, m in enumerate(run.agents):
+            if m != 1:
+                raise ScenarioError(
+                    source,
+                    f"run.agents[{i}]",
+                    f"algorithm {algorithm!r} runs exactly 1 agent, got {m}; "
+                    "use 'mod-ucrl2' or 'dist-ucrl' for several agents",
+                )
+
+
+def _check_choices(
+    values: Sequence[str], path: str, what: str, allowed: Sequence[str], source: str
+) -> None:
+    if not values:
+        raise ScenarioError(source, path, f"must not be empty; allowed: {', '.join(allowed)}")
+    for i, value in enumerate(values):
+        if value not in allowed:
+            raise ScenarioError(
+                source, f"{path}[{i}]", f"unknown {what} {value!r}; allowed: {', '.join(allowed)}"
+            )
+    _check_unique(values, path, source)
+
+
+def _check_positive_list(values: Sequence[int], path: str, source: str) -> None:
+    if not values:
+        raise ScenarioError(source, path, "must not be empty")
+    for i, value in enumerate(values):
+        if value < 1:
+            raise ScenarioError(source, f"{path}[{i}]", f"must be >= 1, got {value}")
+    _check_unique(values, path, source)
+
+
+def _check_seeds(seeds: int | tuple[int, ...], source: str) -> None:
+    if isinstance(seeds, int):
+        if seeds < 1:
+            raise ScenarioError(
+                source, "run.seeds", f"the number of seeds must be >= 1, got {seeds}"
+            )
+        return
+    if not seeds:
+        raise ScenarioError(source, "run.seeds", "must not be empty")
+    for i, seed in enumerate(seeds):
+        if seed < 0:
+            raise ScenarioError(source, f"run.seeds[{i}]", f"must be >= 0, got {seed}")
+    _check_unique(seeds, "run.seeds", source)
+
+
+def _check_unique(values: Sequence[Any], path: str, source: str) -> None:
+    seen: set[Any] = set()
+    for i, value in enumerate(values):
+        if value in seen:
+            raise ScenarioError(source, f"{path}[{i}]", f"duplicate value {value!r}")
+        seen.add(value)
+
+
+def _as_number(value: float) -> int | float:
+    """``2000.0`` becomes ``2000``: integral horizons stay integers."""
+    if isinstance(value, float) and value.is_integer():
+        return int(value)
+    return value

@@ -1,0 +1,195 @@
+"""Summary statistics of a sweep: confidence intervals and one row per configuration.
+
+Everything here is a pure function of a list of :class:`~actorrl.result.SimulationResult`,
+so it works the same on fresh runs and on results read back from a store.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable, Sequence
+from dataclasses import asdict, dataclass
+from typing import Any
+
+import numpy as np
+from rich import box
+from rich.table import Table
+
+from actorrl.result import SimulationResult
+
+# Two-sided 95% Student-t quantiles t_{0.975, df} for df = 1..30.
+_T975 = (
+    12.7062, 4.3027, 3.1824, 2.7764, 2.5706, 2.4469, 2.3646, 2.3060, 2.2622, 2.2281,
+    2.2010, 2.1788, 2.1604, 2.1448, 2.1314, 2.1199, 2.1098, 2.1009, 2.0930, 2.0860,
+    2.0796, 2.0739, 2.0687, 2.0639, 2.0595, 2.0555, 2.0518, 2.0484, 2.0452, 2.0423,
+)  # fmt: skip
+_Z975 = 1.959963984540054
+
+
+def t_quantile_975(df: int) -> float:
+    """The 0.975 quantile of Student's t with ``df`` degrees of freedom.
+
+    A table for ``df <= 30``, beyond it the Cornish-Fisher expansion around the normal
+    quantile (absolute error below 1e-7).
+    """
+    if df < 1:
+        raise ValueError(f"degrees of freedom must be >= 1, got {df}")
+    if df <= len(_T975):
+        return _T975[df - 1]
+    z = _Z975
+    terms = (
+        (z**3 + z) / 4,
+        (5 * z**5 + 16 * z**3 + 3 * z) / 96,
+        (3 * z**7 + 19 * z**5 + 17 * z**3 - 15 * z) / 384,
+        (79 * z**9 + 776 * z**7 + 1482 * z**5 - 1920 * z**3 - 945 * z) / 92160,
+    )
+    return z + sum(term / df ** (k + 1) for k, term in enumerate(terms))
+
+
+def mean_ci(values: Iterable[float]) -> tuple[float, float | None]:
+    """Mean and half-width of its 95% t confidence interval (``None`` for one value)."""
+    x = np.asarray(list(values), dtype=float)
+    if x.size == 0:
+        raise ValueError("mean_ci needs at least one value")
+    if x.size == 1:
+        return float(x[0]), None
+    half = t_quantile_975(x.size - 1) * float(x.std(ddof=1)) / math.sqrt(x.size)
+    return float(x.mean()), half
+
+
+def mean_ci_curve(curves: np.ndarray) -> tuple[np.ndarray, np.ndarray | None]:
+    """Pointwise mean and 95% CI half-width of ``curves`` of shape ``(n, C)``."""
+    curves = np.asarray(curves, dtype=float)
+    n = curves.shape[0]
+    if n == 1:
+        return curves[0], None
+    half = t_quantile_975(n - 1) * curves.std(axis=0, ddof=1) / math.sqrt(n)
+    return curves.mean(axis=0), half
+
+
+GroupKey = tuple[str, int, float, str, str]
+
+
+def group_key(result: SimulationResult) -> GroupKey:
+    """What identifies a configuration: all of a run's settings except its seed."""
+    return (result.algorithm, result.agents, float(result.horizon), result.engine, result.mode)
+
+
+def group_results(
+    results: Iterable[SimulationResult],
+) -> dict[GroupKey, list[SimulationResult]]:
+    """Results grouped by configuration, in order of first appearance."""
+    groups: dict[GroupKey, list[SimulationResult]] = {}
+    for result in results:
+        groups.setdefault(group_key(result), []).append(result)
+    return groups
+
+
+@dataclass(frozen=True)
+class SummaryRow:
+    """Statistics over the seeds of one configuration, at the horizon ``T``."""
+
+    algorithm: str
+    agents: int
+    horizon: float
+    engine: str
+    mode: str
+    seeds: int
+    regret_mean: float
+    regret_ci95: float | None
+    pseudo_regret_mean: float
+    pseudo_regret_ci95: float | None
+    sync_rounds_mean: float
+    sync_rounds_max: int
+    theorem2_bound: float | None
+    messages_mean: float
+    bytes_mean: float
+
+
+def summarize_group(results: Sequence[SimulationResult]) -> SummaryRow:
+    """One row over the seeds of a single configuration."""
+    first = results[0]
+    regret = mean_ci(r.average_regret[-1] for r in results)
+    pseudo = mean_ci(r.average_pseudo_regret[-1] for r in results)
+    rounds = [r.sync_rounds for r in results]
+    return SummaryRow(
+        algorithm=first.algorithm,
+        agents=first.agents,
+        horizon=float(first.horizon),
+        engine=first.engine,
+        mode=first.mode,
+        seeds=len(results),
+        regret_mean=regret[0],
+        regret_ci95=regret[1],
+        pseudo_regret_mean=pseudo[0],
+        pseudo_regret_ci95=pseudo[1],
+        sync_rounds_mean=float(np.mean(rounds)),
+        sync_rounds_max=int(max(rounds)),
+        theorem2_bound=first.theorem2_bound() if first.algorithm == "dist-ucrl" else None,
+        messages_mean=float(np.mean([r.total_messages for r in results])),
+        bytes_mean=float(np.mean([r.total_bytes for r in results])),
+    )
+
+
+def summarize(results: Iterable[SimulationResult]) -> list[SummaryRow]:
+    """One :class:`SummaryRow` per configuration, in order of first appearance."""
+    return [summarize_group(group) for group in group_results(results).values()]
+
+
+def summary_records(results: Iterable[SimulationResult]) -> list[dict[str, Any]]:
+    """The summary rows as plain dictionaries (e.g. for CSV)."""
+    return [asdict(row) for row in summarize(results)]
+
+
+def run_record(result: SimulationResult) -> dict[str, Any]:
+    """The final values of one run as a plain dictionary."""
+    return {
+        "algorithm": result.algorithm,
+        "agents": result.agents,
+        "seed": result.seed,
+        "horizon": float(result.horizon),
+        "engine": result.engine,
+        "mode": result.mode,
+        "regret": float(result.average_regret[-1]),
+        "pseudo_regret": float(result.average_pseudo_regret[-1]),
+        "sync_rounds": result.sync_rounds,
+        "messages": result.total_messages,
+        "bytes": result.total_bytes,
+        "steps": int(np.sum(result.steps)),
+        "triggers": int(np.sum(result.triggers)),
+        "wasted_steps": int(result.wasted_steps),
+        "evi_capped": result.evi_capped,
+        "optimal_gain": float(result.optimal_gain),
+    }
+
+
+def render_table(rows: Sequence[SummaryRow], title: str | None = None) -> Table:
+    """A rich table of the rows: per-agent regret at T with its 95% CI, rounds, messages."""
+    table = Table(title=title, box=box.SIMPLE_HEAD)
+    table.add_column("algorithm", no_wrap=True)
+    table.add_column("M", justify="right")
+    table.add_column("seeds", justify="right")
+    table.add_column("T", justify="right")
+    table.add_column("regret/agent", justify="right")
+    table.add_column("95% CI", justify="right")
+    table.add_column("sync rounds", justify="right")
+    table.add_column("Thm 2 bound", justify="right")
+    table.add_column("messages", justify="right")
+    for row in rows:
+        table.add_row(
+            row.algorithm,
+            str(row.agents),
+            str(row.seeds),
+            _time(row.horizon),
+            f"{row.regret_mean:.1f}",
+            "n/a" if row.regret_ci95 is None else f"± {row.regret_ci95:.1f}",
+            f"{row.sync_rounds_mean:.1f}",
+            "" if row.theorem2_bound is None else f"{row.theorem2_bound:.0f}",
+            f"{row.messages_mean:.0f}",
+        )
+    return table
+
+
+def _time(t: float) -> str:
+    """A simulated time without a spurious exponent or decimals: ``100000``, ``2.5``."""
+    return f"{t:.0f}" if float(t).is_integer() else f"{t:g}"

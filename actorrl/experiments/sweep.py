@@ -1,0 +1,194 @@
+"""Expanding a scenario into runs, executing them, and writing a sweep's outputs."""
+
+from __future__ import annotations
+
+import csv
+import multiprocessing
+from collections.abc import Callable, Sequence
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import msgspec
+
+from actorrl.experiments import plots, summary
+from actorrl.experiments.scenario import EnvironmentSpec, Scenario
+from actorrl.result import SimulationResult
+from actorrl.simulate import simulate
+
+OnDone = Callable[["RunSpec", SimulationResult], None]
+
+
+@dataclass(frozen=True)
+class RunSpec:
+    """One simulation of a sweep: everything :func:`actorrl.simulate` needs."""
+
+    environment: EnvironmentSpec
+    algorithm: str
+    agents: int
+    seed: int
+    horizon: int | float
+    engine: str = "reference"
+    period: int | None = None
+    checkpoints: int | None = None
+
+    def simulate_kwargs(self) -> dict[str, Any]:
+        """Keyword arguments of ``actorrl.simulate`` (besides the MDP)."""
+        kwargs: dict[str, Any] = {
+            "algorithm": self.algorithm,
+            "agents": self.agents,
+            "horizon": self.horizon,
+            "seed": self.seed,
+            "engine": self.engine,
+        }
+        if self.algorithm == "periodic":
+            kwargs["period"] = self.period
+        if self.checkpoints is not None:
+            kwargs["checkpoints"] = self.checkpoints
+        return kwargs
+
+    def label(self) -> str:
+        """A short name such as ``dist-ucrl M=4 seed=0``."""
+        return f"{self.algorithm} M={self.agents} seed={self.seed}"
+
+    @property
+    def cost(self) -> float:
+        """Relative amount of work (agent-steps), used to start long runs first."""
+        return float(self.agents) * float(self.horizon)
+
+
+class RunError(RuntimeError):
+    """A run of the sweep failed; ``error`` (also ``__cause__``) is the original exception."""
+
+    def __init__(self, spec: RunSpec, error: BaseException) -> None:
+        self.spec = spec
+        self.error = error
+        super().__init__(f"run {spec.label()} failed: {error}")
+
+
+def expand(scenario: Scenario) -> list[RunSpec]:
+    """All runs of a scenario: algorithms x agents x seeds, in that nesting order."""
+    run = scenario.run
+    return [
+        RunSpec(
+            environment=scenario.environment,
+            algorithm=algorithm,
+            agents=agents,
+            seed=seed,
+            horizon=run.horizon,
+            engine=run.engine,
+            period=run.period,
+            checkpoints=run.checkpoints,
+        )
+        for algorithm in run.algorithms
+        for agents in run.agents
+        for seed in run.seed_values
+    ]
+
+
+_MDP_CACHE: dict[bytes, Any] = {}
+
+
+def _mdp(environment: EnvironmentSpec) -> Any:
+    """The environment's MDP, built once per process."""
+    key = msgspec.json.encode(environment)
+    if key not in _MDP_CACHE:
+        _MDP_CACHE[key] = environment.build()
+    return _MDP_CACHE[key]
+
+
+def execute(spec: RunSpec) -> SimulationResult:
+    """Run one simulation (in this process)."""
+    return simulate(_mdp(spec.environment), **spec.simulate_kwargs())
+
+
+def run_all(
+    specs: Sequence[RunSpec], *, jobs: int = 1, on_done: OnDone | None = None
+) -> list[SimulationResult]:
+    """Execute ``specs`` and return their results in the same order.
+
+    ``jobs == 1`` runs everything in this process; otherwise a pool of ``jobs`` worker
+    processes (spawned, so they are safe whatever threads this process runs) takes the
+    most expensive runs first. ``on_done(spec, result)`` is called in this process as each
+    run completes. The first failure (or an interrupt) stops every other run, finished
+    ones aside, and raises :class:`RunError`.
+    """
+    if jobs < 1:
+        raise ValueError(f"jobs must be >= 1, got {jobs}")
+    callback = on_done or (lambda spec, result: None)
+    if jobs == 1 or len(specs) <= 1:
+        return [_in_process(spec, callback) for spec in specs]
+    return _in_pool(specs, jobs, callback)
+
+
+def _in_process(spec: RunSpec, on_done: OnDone) -> SimulationResult:
+    try:
+        result = execute(spec)
+    except Exception as exc:
+        raise RunError(spec, exc) from exc
+    on_done(spec, result)
+    return result
+
+
+def _in_pool(specs: Sequence[RunSpec], jobs: int, on_done: OnDone) -> list[SimulationResult]:
+    results: list[SimulationResult | None] = [None] * len(specs)
+    order = sorted(range(len(specs)), key=lambda i: -specs[i].cost)
+    context = multiprocessing.get_context("spawn")
+    pool = ProcessPoolExecutor(max_workers=min(jobs, len(specs)), mp_context=context)
+    try:
+        futures = {pool.submit(execute, specs[i]): i for i in order}
+        for future in as_completed(futures):
+            i = futures[future]
+            try:
+                results[i] = result = future.result()
+            except Exception as exc:
+                raise RunError(specs[i], exc) from exc
+            on_done(specs[i], result)
+    except BaseException:
+        _terminate(pool)
+        raise
+    pool.shutdown()
+    return [r for r in results if r is not None]
+
+
+def _terminate(pool: ProcessPoolExecutor) -> None:
+    """Stop the workers now, runs in flight included (compiled loops ignore signals)."""
+    terminate = getattr(pool, "terminate_workers", None)  # Python >= 3.14
+    if terminate is not None:
+        terminate()
+        return
+    for process in list((getattr(pool, "_processes", None) or {}).values()):
+        process.terminate()
+    pool.shutdown(wait=False, cancel_futures=True)
+
+
+def write_outputs(
+    out_dir: str | Path, scenario: Scenario, results: Sequence[SimulationResult]
+) -> list[Path]:
+    """Write a sweep's summary tables, figures and resolved scenario; return the paths."""
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    written = [_write_json(out / "scenario.json", scenario.to_dict())]
+    written.append(_write_csv(out / "summary.csv", summary.summary_records(results)))
+    written.append(_write_csv(out / "runs.csv", [summary.run_record(r) for r in results]))
+    title = scenario.description or scenario.name
+    written += plots.save_figure(plots.regret_figure(results, title=title), out / "regret")
+    rounds = plots.rounds_figure(results, title=title)
+    if rounds is not None:
+        written += plots.save_figure(rounds, out / "rounds")
+    return written
+
+
+def _write_json(path: Path, data: Any) -> Path:
+    path.write_bytes(msgspec.json.format(msgspec.json.encode(data), indent=2) + b"\n")
+    return path
+
+
+def _write_csv(path: Path, records: Sequence[dict[str, Any]]) -> Path:
+    with path.open("w", newline="", encoding="utf-8") as handle:
+        if records:
+            writer = csv.DictWriter(handle, fieldnames=list(records[0]))
+            writer.writeheader()
+            writer.writerows({k: "" if v is None else v for k, v in r.items()} for r in records)
+    return path

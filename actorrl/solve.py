@@ -1,0 +1,285 @@
+"""Exact planning on a known tabular MDP: optimal gain, bias, policy and diameter.
+
+* :func:`solve` runs relative value iteration (RVI) on the aperiodicity transform
+  ``P' = tau P + (1 - tau) I`` (same optimal gain and policies, any period becomes 1).
+  It stops when ``span(u_{n+1} - u_n) < tol``; then ``min <= rho* <= max`` of that
+  difference, so the returned gain is within ``tol / 2`` of ``rho*``.
+* The bias ``h`` solves the optimality equation ``rho* + h(s) = max_a r(s,a) + P h``
+  (up to the RVI error), normalised so that ``min h = 0``; ``span(h) = max h``.
+* The policy is greedy for ``h``: in each state the lowest action index whose value
+  ``r + P h`` is within ``10 tol`` of the best (so numerically tied actions, e.g.
+  symmetric moves, resolve to the lowest index).
+* :func:`diameter` is exact: for every target it solves the stochastic shortest path
+  "minimise the expected time to reach the target" by policy iteration with exact linear
+  solves, started from a proper policy built by breadth-first search.
+
+Limits: the learning theory, and this module's guarantees, assume a *communicating*
+MDP (:func:`is_communicating`). RVI also converges for weakly communicating MDPs and for
+multichain MDPs whose optimal gain is the same from every state; if the optimal gain
+depends on the start state it cannot converge and raises :class:`ConvergenceError`
+after ``max_iter`` iterations. Nothing here fails silently.
+
+The functions accept any object with ``transitions`` (S, A, S) and ``rewards`` (S, A)
+arrays, typically an :class:`actorrl.envs.TabularMDP`.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, NamedTuple
+
+import numpy as np
+
+if TYPE_CHECKING:
+    from actorrl.envs.mdp import TabularMDP
+
+__all__ = [
+    "ConvergenceError",
+    "Solution",
+    "diameter",
+    "hitting_times",
+    "is_communicating",
+    "optimal_bias",
+    "optimal_gain",
+    "optimal_policy",
+    "require_communicating",
+    "solve",
+]
+
+#: Default iteration cap of relative value iteration.
+MAX_ITER = 100_000
+
+
+class ConvergenceError(RuntimeError):
+    """An iterative solver hit its iteration cap before meeting its tolerance."""
+
+
+class Solution(NamedTuple):
+    """The result of :func:`solve`."""
+
+    gain: float
+    """Optimal average reward ``rho*`` (within ``tol / 2``)."""
+    bias: np.ndarray
+    """``(S,)`` bias, a solution of the optimality equation with ``min = 0``."""
+    policy: np.ndarray
+    """``(S,)`` int64 gain-optimal deterministic policy (ties to the lowest action)."""
+    iterations: int
+    """RVI iterations used."""
+
+
+def _arrays(mdp: TabularMDP) -> tuple[np.ndarray, np.ndarray]:
+    p = np.asarray(mdp.transitions, dtype=np.float64)
+    r = np.asarray(mdp.rewards, dtype=np.float64)
+    if p.ndim != 3 or p.shape[0] != p.shape[2] or r.shape != p.shape[:2]:
+        raise ValueError(
+            f"expected transitions (S, A, S) and rewards (S, A), got shapes {p.shape} and "
+            f"{r.shape}: build the MDP with actorrl.envs.from_arrays(P, r)"
+        )
+    return p, r
+
+
+def solve(
+    mdp: TabularMDP, tol: float = 1e-10, *, tau: float = 0.5, max_iter: int = MAX_ITER
+) -> Solution:
+    """Optimal gain, bias and policy by RVI on the aperiodicity transform with ``tau``.
+
+    Raises :class:`ConvergenceError` if ``span(u_{n+1} - u_n) >= tol`` after
+    ``max_iter`` iterations.
+    """
+    if not tol > 0:
+        raise ValueError(f"tol = {tol!r} must be positive")
+    if not 0.0 < tau <= 1.0:
+        raise ValueError(f"tau = {tau!r} must lie in (0, 1]")
+    p, r = _arrays(mdp)
+    n_states, n_actions = r.shape
+    flat = p.reshape(n_states * n_actions, n_states)
+    u = np.zeros(n_states)
+    span = np.inf
+    diff = np.zeros(n_states)
+    iterations = 0
+    while iterations < max_iter:
+        iterations += 1
+        q = r + tau * (flat @ u).reshape(n_states, n_actions)
+        q += (1.0 - tau) * u[:, None]
+        new = q.max(axis=1)
+        diff = new - u
+        span = diff.max() - diff.min()
+        u = new - new.min()
+        if span < tol:
+            break
+    else:
+        hint = ""
+        if not is_communicating(mdp):
+            hint = (
+                " The MDP is not communicating, so its optimal gain may depend on the start "
+                "state (see require_communicating)."
+            )
+        raise ConvergenceError(
+            f"relative value iteration did not converge within max_iter={max_iter} "
+            f"iterations (span of the last difference {span:.3g} >= tol={tol:g}).{hint} "
+            "Raise max_iter or tol."
+        )
+    gain = 0.5 * float(diff.max() + diff.min())
+    bias = tau * u
+    values = r + (flat @ bias).reshape(n_states, n_actions)
+    tie = values >= values.max(axis=1, keepdims=True) - 10.0 * tol
+    policy = np.argmax(tie, axis=1).astype(np.int64)
+    bias.flags.writeable = False
+    policy.flags.writeable = False
+    return Solution(gain, bias, policy, iterations)
+
+
+def optimal_gain(mdp: TabularMDP, tol: float = 1e-10, *, max_iter: int = MAX_ITER) -> float:
+    """The optimal average reward ``rho*`` (within ``tol / 2``), see :func:`solve`."""
+    return solve(mdp, tol, max_iter=max_iter).gain
+
+
+def optimal_bias(mdp: TabularMDP, tol: float = 1e-10, *, max_iter: int = MAX_ITER) -> np.ndarray:
+    """The optimal bias ``h`` normalised to ``min h = 0``, see :func:`solve`."""
+    return solve(mdp, tol, max_iter=max_iter).bias
+
+
+def optimal_policy(mdp: TabularMDP, tol: float = 1e-10, *, max_iter: int = MAX_ITER) -> np.ndarray:
+    """A gain-optimal deterministic policy, ties to the lowest action, see :func:`solve`."""
+    return solve(mdp, tol, max_iter=max_iter).policy
+
+
+# --- graph structure -------------------------------------------------------------------
+
+
+def _adjacency(p: np.ndarray) -> np.ndarray:
+    """``adj[s, s']``: some action moves ``s`` to ``s'`` with positive probability."""
+    return (p > 0).any(axis=1)
+
+
+def _reachable(adj: np.ndarray, start: int) -> np.ndarray:
+    """Boolean mask of the states reachable from ``start`` (itself included)."""
+    seen = np.zeros(adj.shape[0], dtype=bool)
+    seen[start] = True
+    frontier = seen.copy()
+    while frontier.any():
+        frontier = adj[frontier].any(axis=0) & ~seen
+        seen |= frontier
+    return seen
+
+
+def _distances_to(adj: np.ndarray, target: int) -> np.ndarray:
+    """Fewest transitions from each state to ``target`` (``-1`` if unreachable)."""
+    dist = np.full(adj.shape[0], -1)
+    dist[target] = 0
+    frontier = dist == 0
+    level = 0
+    while frontier.any():
+        level += 1
+        frontier = adj[:, frontier].any(axis=1) & (dist < 0)
+        dist[frontier] = level
+    return dist
+
+
+def _proper_region(p: np.ndarray, target: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The states that can reach ``target`` with probability 1, and how.
+
+    The region is the largest set of states that can reach the target using only actions
+    that never leave it. Returns ``(dist, allowed, support)``: ``dist[s]`` is the number of
+    steps to the target along allowed actions (``-1`` outside the region), ``allowed[s, a]``
+    says that action ``a`` stays in the region, and ``support`` is ``p > 0``.
+    """
+    support = p > 0
+    good = np.ones(p.shape[0], dtype=bool)
+    while True:
+        allowed = ~(support & ~good[None, None, :]).any(axis=2)  # (S, A)
+        allowed[target] = True
+        adj = (support & allowed[:, :, None]).any(axis=1)
+        dist = _distances_to(adj, target)
+        now = dist >= 0
+        if (now == good).all():
+            return dist, allowed, support
+        good = now
+
+
+def is_communicating(mdp: TabularMDP) -> bool:
+    """Whether every state can reach every other under some policy (support of ``P > 0``)."""
+    p, _ = _arrays(mdp)
+    adj = _adjacency(p)
+    return bool(_reachable(adj, 0).all() and _reachable(adj.T, 0).all())
+
+
+def require_communicating(mdp: TabularMDP) -> None:
+    """Raise ValueError naming two states that cannot reach each other, if any."""
+    p, _ = _arrays(mdp)
+    adj = _adjacency(p)
+    names = getattr(mdp, "state_names", None) or tuple(str(s) for s in range(p.shape[0]))
+    for source, graph in ((0, adj), (0, adj.T)):
+        seen = _reachable(graph, source)
+        if not seen.all():
+            other = np.flatnonzero(~seen)
+            frm, to = (source, other[0]) if graph is adj else (other[0], source)
+            unreachable = np.flatnonzero(~_reachable(adj, frm))
+            raise ValueError(
+                f"the MDP is not communicating: state {frm} ({names[frm]!r}) cannot reach "
+                f"state {to} ({names[to]!r}) under any policy; from state {frm} the states "
+                f"{unreachable.tolist()} are unreachable. The regret guarantees and a finite "
+                "diameter need every state to reach every other: add transitions with "
+                "positive probability that connect them, or drop the unreachable states"
+            )
+
+
+# --- diameter ----------------------------------------------------------------------------
+
+
+def hitting_times(mdp: TabularMDP, target: int, *, max_iter: int | None = None) -> np.ndarray:
+    """``T[s] = min_pi E[steps to reach target from s]`` (``T[target] = 0``, inf if never).
+
+    Policy iteration on the stochastic shortest path with exact linear solves, started
+    from a proper policy (each state takes an action that can move it one step closer to
+    the target in the support graph); deterministic stationary policies are optimal.
+    """
+    p, _ = _arrays(mdp)
+    n_states, n_actions = p.shape[:2]
+    if not 0 <= target < n_states:
+        raise ValueError(f"target = {target!r} must be a state index in 0..{n_states - 1}")
+    dist, allowed, support = _proper_region(p, target)
+    times = np.full(n_states, np.inf)
+    times[target] = 0.0
+    live = np.flatnonzero(dist > 0)  # the other states that reach the target a.s.
+    if live.size == 0:
+        return times
+    # Proper initial policy: an allowed action that may move one step closer.
+    closer = dist[None, None, :] == (dist[live] - 1)[:, None, None]
+    progress = (support[live] & closer).any(axis=2) & allowed[live]
+    policy = np.argmax(progress, axis=1)
+    sub = p[np.ix_(live, np.arange(n_actions), live)]  # (L, A, L), the target dropped
+    forbidden = ~allowed[live]  # actions that may leave the region cost infinity
+    eye = np.eye(live.size)
+    ones = np.ones(live.size)
+    rows = np.arange(live.size)
+    cap = max_iter if max_iter is not None else 10 * n_states * n_actions + 100
+    for _ in range(cap):
+        t = np.linalg.solve(eye - sub[rows, policy], ones)
+        q = 1.0 + sub @ t  # (L, A)
+        q[forbidden] = np.inf
+        best = q.min(axis=1)
+        improve = q[rows, policy] - best > 1e-12 * np.maximum(1.0, best)
+        if not improve.any():
+            times[live] = t
+            return times
+        policy = np.where(improve, np.argmin(q, axis=1), policy)
+    raise ConvergenceError(
+        f"policy iteration for the hitting times of state {target} did not converge within "
+        f"{cap} iterations; pass a larger max_iter"
+    )
+
+
+def diameter(mdp: TabularMDP) -> float:
+    """``D = max_{s != s'} min_pi E[time to reach s' from s]``; inf if not communicating.
+
+    Exact up to floating-point rounding (one stochastic shortest path per target).
+    A single-state MDP has diameter 0. Cost: per target a few dense linear solves of
+    size S - milliseconds for the paper's MDPs, about 20 s for S = 400 (Taxi).
+    """
+    p, _ = _arrays(mdp)
+    if not is_communicating(mdp):
+        return float("inf")
+    worst = 0.0
+    for target in range(p.shape[0]):
+        worst = max(worst, float(hitting_times(mdp, target).max()))
+    return worst

@@ -1,0 +1,203 @@
+"""Scenario files: decoding, defaults, overrides and every validation error path."""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+import pytest
+
+from actorrl.experiments import Scenario, ScenarioError, load, loads
+
+REPO = Path(__file__).resolve().parents[2]
+
+BASE = """
+name = "tiny"
+[environment]
+kind = "riverswim"
+n_states = 6
+[run]
+algorithms = ["dist-ucrl", "mod-ucrl2"]
+agents = [1, 4]
+seeds = 2
+horizon = 2000
+"""
+
+
+def error(text: str) -> str:
+    with pytest.raises(ScenarioError) as info:
+        loads(text, source="s.toml")
+    return str(info.value)
+
+
+def test_valid_scenario_and_defaults() -> None:
+    s = loads(BASE, source="s.toml")
+    assert s.name == "tiny"
+    assert s.environment.kind == "riverswim"
+    assert s.environment.params == {"n_states": 6}
+    assert s.run.algorithms == ("dist-ucrl", "mod-ucrl2")
+    assert s.run.agents == (1, 4)
+    assert s.run.seed_values == (0, 1)
+    assert s.run.horizon == 2000 and isinstance(s.run.horizon, int)
+    assert s.run.engine == "reference"
+    assert s.run.period is None
+    assert s.out_dir == "results/tiny"
+
+
+def test_name_defaults_to_file_stem_and_loading_writes_nothing(tmp_path: Path) -> None:
+    path = tmp_path / "my-sweep.toml"
+    path.write_text(BASE.replace('name = "tiny"\n', ""))
+    s = load(path)
+    assert s.name == "my-sweep"
+    assert s.out_dir == "results/my-sweep"
+    assert s.source == str(path)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["my-sweep.toml"]
+
+
+def test_explicit_seed_list_float_horizon_and_output_dir() -> None:
+    text = BASE.replace("seeds = 2", "seeds = [3, 7]").replace("horizon = 2000", "horizon = 2.5e3")
+    s = loads(text + '[output]\ndir = "out/here"\n')
+    assert s.run.seed_values == (3, 7)
+    assert s.run.horizon == 2500 and isinstance(s.run.horizon, int)
+    assert s.out_dir == "out/here"
+
+
+def test_other_environments() -> None:
+    grid = loads(BASE.replace('kind = "riverswim"\nn_states = 6', 'kind = "gridworld"'))
+    assert grid.environment.build().n_states == 20
+    garnet = 'kind = "garnet"\nn_states = 5\nn_actions = 2\nbranching = 2\nseed = 3'
+    spec = loads(BASE.replace('kind = "riverswim"\nn_states = 6', garnet)).environment
+    assert spec.label() == "garnet(n_states=5, n_actions=2, branching=2, seed=3)"
+    assert spec.build().n_actions == 2
+
+
+def test_repository_scenario_is_valid() -> None:
+    s = load(REPO / "scenarios" / "riverswim6.toml")
+    assert s.name == "riverswim6"
+    assert s.environment.build().n_states == 6
+    assert s.run.algorithms == ("dist-ucrl", "mod-ucrl2")
+    assert s.run.agents == (1, 4, 16)
+    assert s.run.horizon == 100_000
+    assert s.out_dir == "results/riverswim6"
+
+
+def test_overrides_replace_seeds_horizon_and_output() -> None:
+    s = loads(BASE).with_overrides(seeds=3, horizon=500.0, out_dir=Path("elsewhere"))
+    assert s.run.seed_values == (0, 1, 2)
+    assert s.run.horizon == 500 and isinstance(s.run.horizon, int)
+    assert s.out_dir == "elsewhere"
+    assert s.run.agents == (1, 4)
+
+
+def test_overrides_are_validated() -> None:
+    with pytest.raises(ScenarioError, match=r"run\.horizon: must be a number >= 1"):
+        loads(BASE).with_overrides(horizon=0.5)
+
+
+def test_to_dict_round_trips() -> None:
+    s = loads(BASE, source="s.toml")
+    data = s.to_dict()
+    assert data["environment"] == {"kind": "riverswim", "n_states": 6}
+    assert data["run"]["seeds"] == 2
+    assert isinstance(s, Scenario)
+
+
+@pytest.mark.parametrize(
+    ("text", "message"),
+    [
+        (
+            BASE.replace('"dist-ucrl", "mod-ucrl2"', '"dist-ucrl", "dist_ucrl"'),
+            r"^s\.toml: run\.algorithms\[1\]: unknown algorithm 'dist_ucrl'; "
+            r"allowed: .*dist-ucrl.*mod-ucrl2",
+        ),
+        (
+            BASE.replace('"dist-ucrl", "mod-ucrl2"', '"ucrl2"'),
+            r"run\.agents\[1\]: algorithm 'ucrl2' runs exactly 1 agent, got 4",
+        ),
+        (BASE.replace("horizon = 2000", "horizon = -5"), r"run\.horizon: must be a number >= 1"),
+        (BASE.replace("horizon = 2000", "horizon = 0"), r"run\.horizon: must be a number >= 1"),
+        (BASE.replace("horizon = 2000", "horizon = inf"), r"run\.horizon: .*got inf"),
+        (
+            BASE.replace("horizon = 2000", 'horizon = "long"'),
+            r"run\.horizon: expected int or float",
+        ),
+        (BASE.replace("horizon = 2000\n", ""), r"^s\.toml: run\.horizon: missing required key$"),
+        (
+            BASE + "agnets = [2]\n",
+            r"run\.agnets: unknown key; allowed: algorithms, horizon, agents",
+        ),
+        (
+            BASE.replace('name = "tiny"', 'nmae = "tiny"'),
+            r"^s\.toml: nmae: unknown key; allowed: environment, run, name",
+        ),
+        (BASE + "[outptu]\n", r"outptu: unknown key"),
+        (BASE + '[output]\nfolder = "x"\n', r"output\.folder: unknown key; allowed: dir"),
+        (BASE.replace("agents = [1, 4]", "agents = [1, 0]"), r"run\.agents\[1\]: must be >= 1"),
+        (BASE.replace("agents = [1, 4]", "agents = [1, 1]"), r"run\.agents\[1\]: duplicate"),
+        (BASE.replace("agents = [1, 4]", "agents = []"), r"run\.agents: must not be empty"),
+        (BASE.replace("agents = [1, 4]", 'agents = [1, "4"]'), r"run\.agents\[1\]: expected int"),
+        (BASE.replace("agents = [1, 4]", "agents = 4"), r"run\.agents: expected array, got int"),
+        (BASE.replace("seeds = 2", "seeds = 0"), r"run\.seeds: the number of seeds must be >= 1"),
+        (BASE.replace("seeds = 2", "seeds = [0, -1]"), r"run\.seeds\[1\]: must be >= 0"),
+        (BASE.replace("seeds = 2", "seeds = [4, 4]"), r"run\.seeds\[1\]: duplicate value 4"),
+        (BASE.replace("seeds = 2", "seeds = true"), r"run\.seeds: expected int or array, got bool"),
+        (BASE.replace("seeds = 2", "seeds = 1.5"), r"run\.seeds: expected int or array, got float"),
+        (BASE.replace('"dist-ucrl", "mod-ucrl2"', ""), r"run\.algorithms: must not be empty"),
+        (BASE + 'engine = "warp"\n', r"run\.engine: unknown engine 'warp'; allowed: reference"),
+        (
+            BASE.replace('"dist-ucrl", "mod-ucrl2"', '"periodic"'),
+            r"run\.period: required by algorithm 'periodic'",
+        ),
+        (BASE + "period = 0\n", r"run\.period: must be >= 1"),
+        (BASE + "checkpoints = 1\n", r"run\.checkpoints: must be >= 2"),
+        (BASE.replace('kind = "riverswim"\n', ""), r"environment\.kind: missing required key"),
+        (
+            BASE.replace('kind = "riverswim"', 'kind = "riverswimm"'),
+            r"environment\.kind: unknown environment 'riverswimm'; "
+            r"allowed: riverswim, gridworld, garnet",
+        ),
+        (
+            BASE.replace("n_states = 6", "n_sates = 6"),
+            r"environment\.n_sates: unknown parameter of riverswim; allowed: kind, n_states",
+        ),
+        (BASE.replace("n_states = 6", "n_states = 1"), r"^s\.toml: environment: riverswim: "),
+        (
+            BASE.replace('kind = "riverswim"\nn_states = 6', 'kind = "garnet"\nn_states = 5'),
+            r"^s\.toml: environment\.n_actions: missing required parameter of garnet$",
+        ),
+        (BASE.replace('name = "tiny"', 'name = ""'), r"^s\.toml: name: must not be empty"),
+        (BASE.replace("[run]", "[run\nx = 1"), r"^s\.toml: invalid TOML: .*\(at line \d+, column"),
+        (BASE + "[run]\n", r"^s\.toml: invalid TOML: .*line 11"),
+        ("run = 3\nenvironment = {}\n", r"^s\.toml: run: expected table, got int"),
+    ],
+)
+def test_validation_errors(text: str, message: str) -> None:
+    assert re.search(message, error(text)), error(text)
+
+
+def test_validation_error_messages_with_match() -> None:
+    """The same errors through ``pytest.raises(match=...)``, as users will assert them."""
+    with pytest.raises(ScenarioError, match=r"unknown algorithm 'dist_ucrl'; allowed: "):
+        loads(BASE.replace('"mod-ucrl2"', '"dist_ucrl"'))
+    with pytest.raises(ScenarioError, match=r"'ucrl2' runs exactly 1 agent"):
+        loads(BASE.replace('"mod-ucrl2"', '"ucrl2"'))
+    with pytest.raises(ValueError, match=r"run\.agnets: unknown key"):
+        loads(BASE + "agnets = 1\n")
+
+
+def test_missing_file_names_the_file(tmp_path: Path) -> None:
+    missing = tmp_path / "nope.toml"
+    with pytest.raises(ScenarioError, match=r"nope\.toml: cannot read scenario file: No such file"):
+        load(missing)
+
+
+def test_directory_is_not_a_scenario(tmp_path: Path) -> None:
+    with pytest.raises(ScenarioError, match=r"cannot read scenario file"):
+        load(tmp_path)
+
+
+def test_error_carries_source_and_path() -> None:
+    with pytest.raises(ScenarioError) as info:
+        loads(BASE.replace("agents = [1, 4]", "agents = [1, 0]"), source="s.toml")
+    assert (info.value.source, info.value.path) == ("s.toml", "run.agents[1]")
+    assert info.value.problem == "must be >= 1, got 0"

@@ -1,0 +1,133 @@
+"""Confidence intervals and summary rows."""
+
+from __future__ import annotations
+
+import itertools
+import math
+
+import numpy as np
+import pytest
+
+from actorrl.experiments.summary import (
+    mean_ci,
+    mean_ci_curve,
+    render_table,
+    run_record,
+    summarize,
+    t_quantile_975,
+)
+from actorrl.result import SimulationResult
+
+
+def test_mean_ci_hand_computed() -> None:
+    # values 1, 2, 3, 4: mean 2.5, sample variance 5/3, s = 1.290994, s/sqrt(4) = 0.645497;
+    # t_{0.975, 3} = 3.1824, so the half-width is 3.1824 * 0.645497 = 2.054230.
+    mean, half = mean_ci([1.0, 2.0, 3.0, 4.0])
+    assert mean == 2.5
+    assert half == pytest.approx(2.054230, abs=1e-5)
+
+
+def test_mean_ci_two_values() -> None:
+    # values 10, 14: s = 2*sqrt(2), s/sqrt(2) = 2, t_{0.975, 1} = 12.7062 -> 25.4124.
+    assert mean_ci([10, 14]) == (12.0, pytest.approx(25.4124))
+
+
+def test_mean_ci_single_value_has_no_interval() -> None:
+    assert mean_ci([7.5]) == (7.5, None)
+    with pytest.raises(ValueError, match="at least one"):
+        mean_ci([])
+
+
+def test_t_quantile_matches_scipy() -> None:
+    stats = pytest.importorskip("scipy.stats")
+    for df in [1, 2, 3, 5, 10, 29, 30, 31, 45, 100, 10_000]:
+        assert t_quantile_975(df) == pytest.approx(stats.t.ppf(0.975, df), abs=1e-4)
+    for df in [31, 50, 200]:
+        assert t_quantile_975(df) == pytest.approx(stats.t.ppf(0.975, df), abs=1e-7)
+
+
+def test_t_quantile_decreases_to_normal() -> None:
+    values = [t_quantile_975(df) for df in range(1, 200)]
+    assert all(a > b for a, b in itertools.pairwise(values))
+    assert values[-1] > 1.959963984540054 > values[-1] - 0.02
+    with pytest.raises(ValueError):
+        t_quantile_975(0)
+
+
+def test_mean_ci_curve_is_pointwise() -> None:
+    curves = np.array([[1.0, 10.0], [2.0, 14.0], [3.0, 10.0], [4.0, 14.0]])
+    mean, half = mean_ci_curve(curves)
+    assert mean.tolist() == [2.5, 12.0]
+    assert half is not None
+    assert half[0] == pytest.approx(mean_ci([1, 2, 3, 4])[1])
+    assert half[1] == pytest.approx(mean_ci([10, 14, 10, 14])[1])
+    single, none = mean_ci_curve(curves[:1])
+    assert single.tolist() == [1.0, 10.0] and none is None
+
+
+def fake_result(algorithm: str, agents: int, seed: int, final: float) -> SimulationResult:
+    """A hand-made result (for the pure summary functions; engines are tested elsewhere)."""
+    checkpoints = np.array([0.0, 50.0, 100.0])
+    regret = np.tile(np.array([0.0, final / 2, final]), (agents, 1))
+    return SimulationResult(
+        algorithm=algorithm,
+        engine="reference",
+        mode="central",
+        agents=agents,
+        horizon=100,
+        seed=seed,
+        n_states=6,
+        n_actions=2,
+        optimal_gain=0.4,
+        checkpoints=checkpoints,
+        regret=regret,
+        pseudo_regret=regret * 0.5,
+        sync_times=np.arange(3 + seed, dtype=float),
+        sync_samples=np.arange(3 + seed),
+        policies=np.zeros((3 + seed, 6), dtype=np.int64),
+        steps=np.full(agents, 100),
+        triggers=np.ones(agents, dtype=np.int64),
+        evi_iterations=np.ones(3 + seed, dtype=np.int64),
+        messages={"sync": 10 * agents, "counts": 2},
+    )
+
+
+def test_summarize_groups_by_configuration_in_order() -> None:
+    results = [
+        fake_result("dist-ucrl", 4, 0, 10.0),
+        fake_result("mod-ucrl2", 4, 0, 6.0),
+        fake_result("dist-ucrl", 4, 1, 14.0),
+        fake_result("dist-ucrl", 1, 0, 20.0),
+    ]
+    rows = summarize(results)
+    assert [(r.algorithm, r.agents, r.seeds) for r in rows] == [
+        ("dist-ucrl", 4, 2),
+        ("mod-ucrl2", 4, 1),
+        ("dist-ucrl", 1, 1),
+    ]
+    first = rows[0]
+    assert first.regret_mean == 12.0
+    assert first.regret_ci95 == pytest.approx(25.4124)
+    assert first.pseudo_regret_mean == 6.0
+    assert first.sync_rounds_mean == 3.5 and first.sync_rounds_max == 4
+    assert first.theorem2_bound == pytest.approx(1 + 2 * 48 + 48 * math.log2(400))
+    assert first.messages_mean == 42.0
+    assert rows[1].regret_ci95 is None and rows[1].theorem2_bound is None
+
+
+def test_render_table_shows_na_for_a_single_seed() -> None:
+    from rich.console import Console
+
+    rows = summarize([fake_result("mod-ucrl2", 1, 0, 6.0), fake_result("dist-ucrl", 2, 0, 1.0)])
+    console = Console(width=200, record=True)
+    console.print(render_table(rows))
+    text = console.export_text()
+    assert "n/a" in text and "mod-ucrl2" in text and "100" in text
+
+
+def test_run_record_has_final_values() -> None:
+    record = run_record(fake_result("dist-ucrl", 2, 1, 8.0))
+    assert record["regret"] == 8.0
+    assert record["sync_rounds"] == 4
+    assert record["messages"] == 22
+    assert record["steps"] == 200

@@ -1,0 +1,186 @@
+"""The ``actorrl`` command line, through typer's CliRunner and as a real console script."""
+
+from __future__ import annotations
+
+import csv
+import re
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+import typer
+from typer.testing import CliRunner
+
+from actorrl import cli
+from actorrl.cli import app
+from actorrl.experiments import EnvironmentSpec, RunSpec
+
+REPO = Path(__file__).resolve().parents[1]
+RIVERSWIM6 = REPO / "scenarios" / "riverswim6.toml"
+OUTPUTS = {
+    "scenario.json",
+    "summary.csv",
+    "runs.csv",
+    "regret.png",
+    "regret.pdf",
+    "rounds.png",
+    "rounds.pdf",
+}
+
+TINY = """
+name = "tiny"
+[environment]
+kind = "riverswim"
+[run]
+algorithms = ["dist-ucrl", "mod-ucrl2"]
+agents = [1, 2]
+seeds = 1
+horizon = 1000
+"""
+
+runner = CliRunner(env={"COLUMNS": "200"})
+
+
+@pytest.fixture
+def tiny(tmp_path: Path) -> Path:
+    path = tmp_path / "tiny.toml"
+    path.write_text(TINY)
+    return path
+
+
+def summary_rows(out: Path) -> list[dict[str, str]]:
+    with (out / "summary.csv").open() as handle:
+        return list(csv.DictReader(handle))
+
+
+def test_help_lists_run() -> None:
+    result = runner.invoke(app, ["--help"])
+    assert result.exit_code == 0
+    assert "run" in result.stdout
+    result = runner.invoke(app, ["run", "--help"])
+    assert result.exit_code == 0
+    for flag in ("--out", "--seeds", "--horizon", "--jobs"):
+        assert flag in result.stdout
+
+
+def test_run_writes_summary_and_figures(tmp_path: Path, tiny: Path) -> None:
+    out = tmp_path / "out"
+    result = runner.invoke(app, ["run", str(tiny), "--out", str(out), "--jobs", "1"])
+    assert result.exit_code == 0, result.output
+    assert {p.name for p in out.iterdir()} == OUTPUTS
+    for name in ("regret.png", "rounds.png"):
+        assert (out / name).stat().st_size > 1000
+    rows = summary_rows(out)
+    assert [(r["algorithm"], r["agents"], r["seeds"]) for r in rows] == [
+        ("dist-ucrl", "1", "1"),
+        ("dist-ucrl", "2", "1"),
+        ("mod-ucrl2", "1", "1"),
+        ("mod-ucrl2", "2", "1"),
+    ]
+    assert result.stdout.count("dist-ucrl") == 2 and result.stdout.count("mod-ucrl2") == 2
+    assert "n/a" in result.stdout  # one seed: no confidence interval
+    assert f"files to {out}: scenario.json, summary.csv" in result.stderr
+
+
+def test_flags_override_the_file(tmp_path: Path) -> None:
+    out = tmp_path / "rs6"
+    args = ["run", str(RIVERSWIM6), "--out", str(out), "--seeds", "2", "--horizon", "2000"]
+    result = runner.invoke(app, [*args, "--jobs", "1"])
+    assert result.exit_code == 0, result.output
+    rows = summary_rows(out)
+    assert [(r["algorithm"], r["agents"]) for r in rows] == [
+        (algorithm, m) for algorithm in ("dist-ucrl", "mod-ucrl2") for m in ("1", "4", "16")
+    ]
+    assert {r["seeds"] for r in rows} == {"2"}
+    assert {float(r["horizon"]) for r in rows} == {2000.0}
+    assert all(r["regret_ci95"] for r in rows)
+    assert "±" in result.stdout
+
+
+@pytest.mark.parametrize(
+    ("extra", "message"),
+    [
+        (["--seeds", "0"], "error: --seeds must be >= 1, got 0"),
+        (["--horizon", "-5"], "error: --horizon must be >= 1, got -5"),
+        (["--jobs", "0"], "error: --jobs must be >= 1, got 0"),
+    ],
+)
+def test_bad_flags_exit_2_and_write_nothing(
+    tmp_path: Path, tiny: Path, extra: list[str], message: str
+) -> None:
+    out = tmp_path / "out"
+    result = runner.invoke(app, ["run", str(tiny), "--out", str(out), *extra])
+    assert result.exit_code == 2
+    assert result.stderr.strip() == message
+    assert result.stdout == ""
+    assert not out.exists()
+
+
+@pytest.mark.parametrize(
+    ("text", "message"),
+    [
+        (TINY.replace('"mod-ucrl2"', '"mod_ucrl2"'), r"run\.algorithms\[1\]: unknown algorithm"),
+        (TINY.replace("horizon = 1000", "horizon = -5"), r"run\.horizon: must be a number >= 1"),
+        (TINY + "foo = 1\n", r"run\.foo: unknown key"),
+        (TINY.replace("[run]", "[run"), r"invalid TOML: .*line 5"),
+    ],
+)
+def test_bad_scenario_exits_2_with_one_line(tmp_path: Path, text: str, message: str) -> None:
+    path = tmp_path / "bad.toml"
+    path.write_text(text)
+    out = tmp_path / "out"
+    result = runner.invoke(app, ["run", str(path), "--out", str(out)])
+    assert result.exit_code == 2
+    lines = result.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith(f"error: {path}: ")
+    assert re.search(message, lines[0])
+    assert "Traceback" not in result.output
+    assert not out.exists()
+
+
+def test_unreadable_scenario_and_bad_output(tmp_path: Path, tiny: Path) -> None:
+    result = runner.invoke(app, ["run", str(tmp_path / "missing.toml")])
+    assert result.exit_code == 2
+    assert "missing.toml: cannot read scenario file" in result.stderr
+    blocker = tmp_path / "file"
+    blocker.write_text("")
+    result = runner.invoke(app, ["run", str(tiny), "--out", str(blocker)])
+    assert result.exit_code == 2
+    assert "is not a directory" in result.stderr
+
+
+def test_a_run_rejecting_its_arguments_is_one_line(capsys: pytest.CaptureFixture[str]) -> None:
+    bad = RunSpec(EnvironmentSpec("riverswim"), algorithm="ucrl2", agents=2, seed=0, horizon=10)
+    with pytest.raises(typer.Exit) as info:
+        cli._execute([bad], 1, "bad")
+    assert info.value.exit_code == 2
+    last = capsys.readouterr().err.strip().splitlines()[-1]
+    assert last.startswith("error: run ucrl2 M=2 seed=0 failed: ")
+
+
+def console_script() -> str:
+    script = Path(sys.executable).with_name("actorrl")
+    found = str(script) if script.exists() else shutil.which("actorrl")
+    if found is None:
+        pytest.skip("the actorrl console script is not installed")
+    return found
+
+
+def test_console_script_runs_a_sweep_in_a_process_pool(tmp_path: Path, tiny: Path) -> None:
+    out = tmp_path / "out"
+    args = [console_script(), "run", str(tiny), "--out", str(out), "--seeds", "2", "--jobs", "2"]
+    proc = subprocess.run(args, capture_output=True, text=True, timeout=120, check=False)
+    assert proc.returncode == 0, proc.stderr
+    assert {p.name for p in out.iterdir()} == OUTPUTS
+    assert {r["seeds"] for r in summary_rows(out)} == {"2"}
+    assert "mod-ucrl2" in proc.stdout
+
+
+def test_console_script_error_is_one_line(tmp_path: Path) -> None:
+    args = [console_script(), "run", str(tmp_path / "missing.toml")]
+    proc = subprocess.run(args, capture_output=True, text=True, timeout=60, check=False)
+    assert proc.returncode == 2
+    assert proc.stderr.count("\n") == 1 and proc.stderr.startswith("error: ")
+    assert proc.stdout == ""
