@@ -34,7 +34,7 @@ TASKS = {
 
 def ensure_environment() -> None:
     """Create ``.venv`` and install the project if missing or out of date."""
-    if sys.version_info < (3, 11):
+    if sys.version_info < (3, 11):  # noqa: UP036 (dev.py may run on an older Python)
         sys.exit(f"actorrl needs Python 3.11 or newer; this is {sys.version.split()[0]}")
     digest = hashlib.sha256((ROOT / "pyproject.toml").read_bytes()).hexdigest()
     if STAMP.exists() and STAMP.read_text() == digest:

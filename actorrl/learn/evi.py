@@ -24,16 +24,17 @@ TIE_TOLERANCE = 1e-12
 
 @nb.njit(cache=True, inline="always")
 def _optimistic_value(
-    p_row: np.ndarray, radius: float, u: np.ndarray, order: np.ndarray
+    p_row: np.ndarray, mass: float, radius: float, u: np.ndarray, order: np.ndarray
 ) -> float:
-    """``max p . u`` over laws within L1 distance ``radius`` of ``p_row`` (O(S))."""
+    """``max p . u`` over laws within L1 distance ``radius`` of ``p_row`` (O(S)).
+
+    ``mass`` is ``p_row.sum()``: 1, or 0 for a pair without samples.
+    """
     n = u.shape[0]
     best = order[0]
     value = 0.0
-    mass = 0.0
-    for s in range(n):
+    for s in range(n):  # strict IEEE order (no fastmath): same policy on every machine
         value += p_row[s] * u[s]
-        mass += p_row[s]
     add = min(1.0 - p_row[best], 0.5 * radius)
     value += add * u[best]
     excess = mass + add - 1.0
@@ -45,6 +46,13 @@ def _optimistic_value(
         excess -= take
         k -= 1
     return value
+
+
+@nb.njit(cache=True)
+def optimistic_value(p_row: np.ndarray, radius: float, u: np.ndarray) -> float:
+    """The inner maximisation's value, as EVI computes it (for tests and inspection)."""
+    order = np.argsort(-u, kind="mergesort")
+    return _optimistic_value(p_row, p_row.sum(), radius, u, order)
 
 
 @nb.njit(cache=True)
@@ -80,17 +88,21 @@ def extended_value_iteration(
     ``iterations`` is negative (``-max_iter``) when the cap stopped the loop.
     """
     n_states, n_actions = r_tilde.shape
+    mass = np.empty((n_states, n_actions))
+    for s in range(n_states):
+        for a in range(n_actions):
+            mass[s, a] = p_hat[s, a].sum()
     u = np.zeros(n_states)
     u_next = np.empty(n_states)
     policy = np.zeros(n_states, dtype=np.int64)
     for it in range(1, max_iter + 1):
         order = np.argsort(-u, kind="mergesort")
         for s in range(n_states):
-            best_value = r_tilde[s, 0] + _optimistic_value(p_hat[s, 0], d[s, 0], u, order)
+            best_value = 0.0
             best_action = 0
-            for a in range(1, n_actions):
-                q = r_tilde[s, a] + _optimistic_value(p_hat[s, a], d[s, a], u, order)
-                if q > best_value + TIE_TOLERANCE * (1.0 + abs(best_value)):
+            for a in range(n_actions):
+                q = r_tilde[s, a] + _optimistic_value(p_hat[s, a], mass[s, a], d[s, a], u, order)
+                if a == 0 or q > best_value + TIE_TOLERANCE * (1.0 + abs(best_value)):
                     best_value = q
                     best_action = a
             u_next[s] = best_value

@@ -11,7 +11,7 @@ from hypothesis import strategies as st
 from scipy.optimize import linprog
 
 from actorrl.envs import from_arrays
-from actorrl.learn.evi import extended_value_iteration, optimistic_distribution
+from actorrl.learn.evi import extended_value_iteration, optimistic_distribution, optimistic_value
 from actorrl.solve import optimal_gain
 
 
@@ -46,15 +46,17 @@ def inner_problems(draw):
 @given(inner_problems())
 def test_inner_maximisation_matches_linear_program(problem):
     p_hat, radius, u = problem
+    value = optimistic_value(p_hat, radius, u)  # what EVI's hot loop computes
     p = optimistic_distribution(p_hat, radius, u)
     assert np.all(p >= -1e-12)
     assert p.sum() == pytest.approx(1.0, abs=1e-12)
     assert np.abs(p - p_hat).sum() <= radius + 1e-9
+    assert p @ u == pytest.approx(value, abs=1e-12)
     # HiGHS solves to about 1e-7; the exact vertex optimum is checked where enumerable.
-    assert p @ u == pytest.approx(_lp_optimistic_value(p_hat, radius, u), abs=1e-6)
+    assert value == pytest.approx(_lp_optimistic_value(p_hat, radius, u), abs=1e-6)
     if len(u) <= 3:
         best_vertex = max(v @ u for v in _polytope_vertices(p_hat, radius))
-        assert p @ u == pytest.approx(best_vertex, abs=1e-9)
+        assert value == pytest.approx(best_vertex, abs=1e-9)
 
 
 def test_inner_maximisation_moves_mass_from_worst_states_first():
