@@ -14,10 +14,16 @@ def theorem2_bound(agents: int, n_states: int, n_actions: int, horizon: float) -
     return 1.0 + 2.0 * mas + mas * math.log2(max(agents * horizon, 1.0))
 
 
-def checkpoint_steps(horizon: int, n_checkpoints: int) -> np.ndarray:
-    """Up to ``n_checkpoints`` evenly spaced integer times ending at ``horizon``."""
-    n = min(n_checkpoints, horizon)
-    return np.unique(np.ceil(np.linspace(horizon / n, horizon, n)).astype(np.int64))
+def checkpoint_times(horizon: float, n_checkpoints: int) -> np.ndarray:
+    """Up to ``n_checkpoints`` evenly spaced whole simulated times, the last at ``horizon``.
+
+    Times are whole numbers (so that with unit speeds they fall exactly on steps) except
+    the final one, which is ``horizon`` itself.
+    """
+    n = max(1, min(n_checkpoints, int(horizon)))
+    times = np.ceil(np.linspace(horizon / n, horizon, n))
+    times[-1] = horizon
+    return np.unique(times)
 
 
 @dataclass(frozen=True, eq=False)
@@ -52,6 +58,7 @@ class SimulationResult:
     evi_iterations: np.ndarray
     messages: dict[str, int] = field(default_factory=dict)
     bytes: dict[str, int] = field(default_factory=dict)
+    control_messages: dict[str, int] = field(default_factory=dict)
     wasted_steps: int = 0
 
     @property

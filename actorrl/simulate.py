@@ -9,10 +9,12 @@ from actorrl.envs import TabularMDP
 from actorrl.learn.evi import DEFAULT_MAX_ITER
 from actorrl.learn.rules import ALGORITHM_RULES
 from actorrl.result import SimulationResult
+from actorrl.runtime.durations import resolve as resolve_durations
 from actorrl.solve import optimal_gain
 
 ALGORITHMS = tuple(ALGORITHM_RULES)
-ENGINES = ("reference",)
+ENGINES = ("reference", "actors")
+TRIGGERS = ("paper", "speed-aware")
 MODES = ("central",)
 TRANSPORTS = ("queue",)
 
@@ -30,6 +32,7 @@ def simulate(
     topology: object = None,
     transport: str = "queue",
     period: int | None = None,
+    trigger: str = "paper",
     checkpoints: int = 200,
     max_evi_iterations: int = DEFAULT_MAX_ITER,
 ) -> SimulationResult:
@@ -38,6 +41,12 @@ def simulate(
     Identical arguments give identical results. ``algorithm`` is one of ``"dist-ucrl"``,
     ``"mod-ucrl2"``, ``"ucrl2"`` (one agent) or ``"periodic"`` (a sync every ``period``
     steps). Regret is recorded at ``checkpoints`` evenly spaced simulated times.
+
+    ``engine="reference"`` is the compiled lock-step oracle (unit speeds, instant pause);
+    ``engine="actors"`` runs asyncio agent actors at the ``speeds`` given (a list, or a
+    duration model from :mod:`actorrl.durations`) with broadcast ``latency``.
+    ``trigger="speed-aware"`` (dist-UCRL on the actors engine) replaces the paper's
+    ``nu_i >= max(1, N) / M`` by ``nu_i >= max(1, N) v_i / sum(v)``.
     """
     if not isinstance(mdp, TabularMDP):
         raise TypeError(
@@ -63,12 +72,45 @@ def simulate(
         period = _positive_int("period", period)
     elif period is not None:
         raise ValueError(f"period is only used by algorithm='periodic', not {algorithm!r}")
-    if speeds is not None or latency != 0.0 or topology is not None:
-        raise ValueError(
-            "the reference engine models equal speeds, zero latency and a central coordinator: "
-            "leave speeds=None, latency=0.0 and topology=None"
-        )
+    _check_choice("trigger", trigger, TRIGGERS)
+    if trigger != "paper" and algorithm != "dist-ucrl":
+        raise ValueError(f"trigger={trigger!r} is a variant of 'dist-ucrl', not {algorithm!r}")
+    durations = resolve_durations(speeds)
+    durations.speeds_for(agents)  # validates one speed per agent
+    if not isinstance(latency, numbers.Real) or not (math.isfinite(latency) and latency >= 0):
+        raise ValueError(f"latency must be a finite number >= 0 (simulated time), got {latency!r}")
+    if topology is not None:
+        raise ValueError("topology is only used by mode='gossip'")
+    if engine == "reference":
+        if not durations.is_lockstep or latency != 0.0 or trigger != "paper":
+            raise ValueError(
+                "engine='reference' models unit speeds, zero latency and the paper's trigger: "
+                "use engine='actors' for speeds, latency or trigger='speed-aware'"
+            )
+        return _reference(mdp, algorithm, agents, horizon, seed, period, checkpoints,
+                          max_evi_iterations)
+    if algorithm == "mod-ucrl2":
+        raise ValueError("mod-ucrl2 on engine='actors' is not available yet: use 'reference'")
 
+    from actorrl.runtime.simulation import simulate_actors
+
+    return simulate_actors(
+        mdp,
+        algorithm=algorithm,
+        agents=agents,
+        horizon=float(horizon),
+        seed=seed,
+        durations=durations,
+        latency=float(latency),
+        period=period or 0,
+        n_checkpoints=checkpoints,
+        gain=optimal_gain(mdp),
+        max_evi_iterations=max_evi_iterations,
+        speed_aware=trigger == "speed-aware",
+    )
+
+
+def _reference(mdp, algorithm, agents, horizon, seed, period, checkpoints, max_evi_iterations):
     from actorrl.engine.reference import simulate_reference
 
     return simulate_reference(

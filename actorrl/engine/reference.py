@@ -24,7 +24,7 @@ from actorrl.learn.rules import (
     periodic_triggers,
 )
 from actorrl.learn.synchronize import synchronize
-from actorrl.result import SimulationResult, checkpoint_steps
+from actorrl.result import SimulationResult, checkpoint_times
 
 SYNC_REQUEST, PAUSE, COUNTS, POLICY, OBSERVATION, ACTION = range(6)
 MESSAGE_KINDS = ("sync_request", "pause", "counts", "policy", "observation", "action")
@@ -149,7 +149,7 @@ def run_lockstep(
             k += 1
             messages[SYNC_REQUEST] += requests
             if rule == DIST_UCRL:
-                messages[PAUSE] += agents - requests
+                messages[PAUSE] += agents
             messages[COUNTS] += agents
             messages[POLICY] += agents
             for s in range(n_states):
@@ -184,7 +184,7 @@ def simulate_reference(
     max_evi_iterations: int,
 ) -> SimulationResult:
     """Run the compiled lock-step kernel and wrap its arrays (arguments already validated)."""
-    checkpoints = checkpoint_steps(horizon, n_checkpoints)
+    checkpoints = checkpoint_times(horizon, n_checkpoints).astype(np.int64)
     regret, pseudo, policies, times, samples, iterations, triggers, messages = run_lockstep(
         sampling_table(mdp.transitions),
         np.ascontiguousarray(mdp.rewards, dtype=np.float64),

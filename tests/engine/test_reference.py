@@ -94,7 +94,7 @@ def test_accounting_of_messages_and_steps():
     assert res.messages["policy"] == 4 * rounds
     assert res.messages["counts"] == 4 * (rounds - 1)
     assert res.messages["sync_request"] == res.triggers.sum()
-    assert res.messages["sync_request"] + res.messages.get("pause", 0) == 4 * (rounds - 1)
+    assert res.messages["pause"] == 4 * (rounds - 1)
     np.testing.assert_array_equal(res.steps, [3_000] * 4)
     mod = actorrl.simulate(RIVERSWIM, algorithm="mod-ucrl2", agents=4, horizon=3_000, seed=0)
     assert mod.messages == {"observation": 12_000, "action": 12_000}

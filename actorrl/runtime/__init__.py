@@ -1,0 +1,1 @@
+"""The asyncio actor runtime: agent actors, the coordinator, clocks, messages, transports."""

@@ -1,0 +1,158 @@
+"""The coordinator actor: Algorithm 2 at a central node, and the exact pause.
+
+Each epoch it broadcasts the policy, then lets the agents run tentative steps in windows
+of simulated time until the earliest triggering step ``tau*`` is known (optimistic
+run-ahead: the window grows geometrically from the last epoch's length). Every agent then
+keeps its steps completed by ``tau* + L`` (``L`` = 0 for the instant pause; an agent
+that triggers itself before that stops at its own trigger), uploads its counts, and the
+coordinator synchronises. No epoch starts at or after the horizon.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from actorrl.learn.synchronize import synchronize
+from actorrl.runtime import messages as msg
+from actorrl.runtime.transport.base import Transport
+
+
+@dataclass
+class SyncLog:
+    """What the coordinator did: one entry per synchronisation."""
+
+    times: list[float] = field(default_factory=list)
+    samples: list[int] = field(default_factory=list)
+    policies: list[np.ndarray] = field(default_factory=list)
+    evi_iterations: list[int] = field(default_factory=list)
+    reports: list[msg.Report] = field(default_factory=list)
+
+
+class Coordinator:
+    """Runs dist-UCRL's (or the periodic baseline's) synchronisations for ``agents`` agents."""
+
+    def __init__(
+        self,
+        n_states: int,
+        n_actions: int,
+        agents: int,
+        horizon: float,
+        transport: Transport,
+        latency: float = 0.0,
+        period: float | None = None,
+        max_evi_iterations: int = 100_000,
+    ) -> None:
+        self.agents = agents
+        self.horizon = horizon
+        self.transport = transport
+        self.latency = latency
+        self.period = period
+        self.max_evi_iterations = max_evi_iterations
+        self.transitions = np.zeros((n_states, n_actions, n_states), dtype=np.int64)
+        self.reward_sums = np.zeros((n_states, n_actions))
+        self.total = 0
+        self.log = SyncLog()
+        self.epoch = 0
+
+    async def run(self) -> SyncLog:
+        """Drive the whole run; returns the log with every agent's final report."""
+        await self._synchronize(0.0)
+        start, length = 0.0, 1.0
+        while True:
+            if self.period:
+                stop_all = await self._scheduled_cut(start)
+            else:
+                stop_all = await self._find_cut(start, length)
+            if stop_all is None:
+                break
+            length = max(stop_all - start, 1e-9)
+            start = stop_all
+            await self._synchronize(stop_all)
+        return self.log
+
+    async def _find_cut(self, start: float, length: float) -> float | None:
+        """One dist-UCRL epoch from ``start``; returns its sync time, or None at the end."""
+        T = self.horizon
+        triggers: dict[int, float] = {}
+        window = max(length, 1e-9)
+        until = min(T, start + window)
+        active = list(range(self.agents))
+        while True:
+            for i in active:
+                await self.transport.to_agent(i, msg.Advance(self.epoch, until))
+            for _ in active:
+                progress = await self.transport.coordinator_inbox()
+                if progress.trigger is not None:
+                    triggers[progress.agent] = progress.trigger
+            if triggers:
+                target = min(T, min(triggers.values()) + self.latency)
+                active = [i for i in range(self.agents) if i not in triggers and until < target]
+                if not active:
+                    break
+                until = target
+            elif until >= T:
+                target = T
+                break
+            else:
+                window *= 2.0
+                until = min(T, until + window)
+        stops = [min(triggers.get(i, math.inf), target) for i in range(self.agents)]
+        if not triggers or target >= T:
+            await self._finish(stops if triggers else [T] * self.agents)
+            return None
+        for i in range(self.agents):
+            await self.transport.to_agent(i, msg.Pause(self.epoch, stops[i]))
+        await self._collect_counts()
+        return target
+
+    async def _scheduled_cut(self, start: float) -> float | None:
+        """One epoch of the periodic baseline: a sync at the next multiple of ``period``."""
+        boundary = start + self.period
+        if boundary >= self.horizon:
+            for i in range(self.agents):
+                await self.transport.to_agent(i, msg.Advance(self.epoch, self.horizon))
+            for _ in range(self.agents):
+                await self.transport.coordinator_inbox()
+            await self._finish([self.horizon] * self.agents)
+            return None
+        for i in range(self.agents):
+            await self.transport.to_agent(i, msg.Advance(self.epoch, boundary, upload=True))
+        await self._collect_counts()
+        return boundary
+
+    async def _collect_counts(self) -> None:
+        received = 0
+        while received < self.agents:
+            message = await self.transport.coordinator_inbox()
+            if isinstance(message, msg.Counts):
+                msg.add_counts(message, self.transitions, self.reward_sums)
+                self.total += message.steps
+                received += 1
+
+    async def _finish(self, stops: list[float]) -> None:
+        for i in range(self.agents):
+            await self.transport.to_agent(i, msg.Finish(stops[i]))
+        reports: dict[int, msg.Report] = {}
+        while len(reports) < self.agents:
+            message = await self.transport.coordinator_inbox()
+            if isinstance(message, msg.Report):
+                reports[message.agent] = message
+        self.log.reports = [reports[i] for i in range(self.agents)]
+
+    async def _synchronize(self, time: float) -> None:
+        policy, iterations = synchronize(
+            self.transitions, self.reward_sums, self.agents, float(self.total),
+            self.max_evi_iterations,
+        )
+        self.epoch = len(self.log.times)
+        self.log.times.append(time)
+        self.log.samples.append(self.total)
+        self.log.policies.append(policy)
+        self.log.evi_iterations.append(iterations)
+        visits = self.transitions.sum(axis=2).tolist()
+        announcement = msg.Policy(self.epoch, time, policy.tolist(), visits)
+        for i in range(self.agents):
+            await self.transport.to_agent(i, announcement)

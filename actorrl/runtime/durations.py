@@ -1,0 +1,98 @@
+"""Step-duration models: how long each agent's steps take in simulated time.
+
+``simulate(speeds=...)`` takes ``None`` (every agent has speed 1: the paper's setting),
+a list of ``M`` speeds (constant durations ``1 / v_i``), or a :class:`DurationModel`
+from :func:`constant`, :func:`exponential` or :func:`lognormal`. Random durations have
+mean ``1 / v_i`` and are drawn from the counter-based stream of each step.
+"""
+
+from __future__ import annotations
+
+import math
+import numbers
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from actorrl.kernels.step import CONSTANT, EXPONENTIAL, LOGNORMAL
+
+KINDS = {"constant": CONSTANT, "exponential": EXPONENTIAL, "lognormal": LOGNORMAL}
+
+
+@dataclass(frozen=True)
+class DurationModel:
+    """A step-duration law with per-agent speeds (``None``: all 1)."""
+
+    kind: str = "constant"
+    speeds: tuple[float, ...] | None = None
+    sigma: float = 0.0
+
+    def __post_init__(self) -> None:
+        if self.kind not in KINDS:
+            raise ValueError(f"duration kind must be one of {', '.join(KINDS)}; got {self.kind!r}")
+        if self.kind == "lognormal" and not (math.isfinite(self.sigma) and self.sigma > 0):
+            raise ValueError(f"lognormal durations need sigma > 0, got {self.sigma!r}")
+        if self.speeds is not None:
+            object.__setattr__(self, "speeds", _check_speeds(self.speeds))
+
+    def speeds_for(self, agents: int) -> np.ndarray:
+        """The speed of each of ``agents`` agents."""
+        if self.speeds is None:
+            return np.ones(agents)
+        if len(self.speeds) != agents:
+            raise ValueError(
+                f"speeds lists {len(self.speeds)} agents but agents={agents}: give one speed "
+                "per agent"
+            )
+        return np.array(self.speeds, dtype=np.float64)
+
+    @property
+    def kind_code(self) -> int:
+        return KINDS[self.kind]
+
+    @property
+    def is_lockstep(self) -> bool:
+        """True when every agent's n-th step completes at time n (the reference setting)."""
+        return self.kind == "constant" and (self.speeds is None or set(self.speeds) == {1.0})
+
+
+def constant(speeds: Sequence[float] | None = None) -> DurationModel:
+    """Every step of agent ``i`` takes ``1 / speeds[i]``."""
+    return DurationModel("constant", None if speeds is None else tuple(speeds))
+
+
+def exponential(speeds: Sequence[float] | None = None) -> DurationModel:
+    """Exponential step durations with mean ``1 / speeds[i]``."""
+    return DurationModel("exponential", None if speeds is None else tuple(speeds))
+
+
+def lognormal(sigma: float = 0.5, speeds: Sequence[float] | None = None) -> DurationModel:
+    """Lognormal step durations with log-standard-deviation ``sigma`` and mean ``1 / v_i``."""
+    return DurationModel("lognormal", None if speeds is None else tuple(speeds), float(sigma))
+
+
+def resolve(speeds: object) -> DurationModel:
+    """The duration model meant by ``simulate``'s ``speeds`` argument."""
+    if speeds is None:
+        return DurationModel()
+    if isinstance(speeds, DurationModel):
+        return speeds
+    if isinstance(speeds, Sequence | np.ndarray) and not isinstance(speeds, str):
+        return constant(list(speeds))
+    raise ValueError(
+        f"speeds must be None, a list of per-agent speeds or a duration model "
+        f"(actorrl.durations.lognormal(...)); got {speeds!r}"
+    )
+
+
+def _check_speeds(speeds: Sequence[float]) -> tuple[float, ...]:
+    values = tuple(speeds)
+    if not values:
+        raise ValueError("speeds is empty: give one positive speed per agent")
+    for i, v in enumerate(values):
+        if isinstance(v, bool) or not isinstance(v, numbers.Real) or not (
+            math.isfinite(v) and v > 0
+        ):
+            raise ValueError(f"speeds[{i}] = {v!r}: every speed must be a finite number > 0")
+    return tuple(float(v) for v in values)

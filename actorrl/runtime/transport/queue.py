@@ -1,0 +1,32 @@
+"""In-process transport over asyncio queues (messages are passed as objects, counted with
+the byte size of their wire encoding)."""
+
+from __future__ import annotations
+
+import asyncio
+
+from actorrl.runtime.messages import Message
+from actorrl.runtime.transport.base import Transport
+
+
+class QueueTransport(Transport):
+    """One asyncio queue per agent and one for the coordinator."""
+
+    def __init__(self, agents: int) -> None:
+        super().__init__(agents)
+        self._coordinator: asyncio.Queue[Message] = asyncio.Queue()
+        self._agents: list[asyncio.Queue[Message]] = [asyncio.Queue() for _ in range(agents)]
+
+    async def to_coordinator(self, message: Message) -> None:
+        self.accounting.record(message)
+        self._coordinator.put_nowait(message)
+
+    async def to_agent(self, agent: int, message: Message) -> None:
+        self.accounting.record(message)
+        self._agents[agent].put_nowait(message)
+
+    async def coordinator_inbox(self) -> Message:
+        return await self._coordinator.get()
+
+    async def agent_inbox(self, agent: int) -> Message:
+        return await self._agents[agent].get()
