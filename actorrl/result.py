@@ -26,7 +26,7 @@ def checkpoint_times(horizon: float, n_checkpoints: int) -> np.ndarray:
     return np.unique(times)
 
 
-@dataclass(frozen=True, eq=False)
+@dataclass(frozen=True, eq=False, repr=False)
 class SimulationResult:
     """What a run produced.
 
@@ -60,6 +60,14 @@ class SimulationResult:
     bytes: dict[str, int] = field(default_factory=dict)
     control_messages: dict[str, int] = field(default_factory=dict)
     wasted_steps: int = 0
+
+    def __repr__(self) -> str:
+        final = float(self.average_regret[-1]) if self.regret.size else float("nan")
+        return (
+            f"SimulationResult({self.algorithm!r}, engine={self.engine!r}, mode={self.mode!r}, "
+            f"agents={self.agents}, horizon={self.horizon:g}, seed={self.seed}, "
+            f"sync_rounds={self.sync_rounds}, average_regret[-1]={final:.1f})"
+        )
 
     @property
     def sync_rounds(self) -> int:

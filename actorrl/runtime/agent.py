@@ -53,7 +53,7 @@ class AgentActor:
         checkpoints: np.ndarray,
         transport: Transport,
         clock: VirtualClock | WallClock,
-        buffer_size: int = 4096,
+        buffer_size: int = 1 << 14,
     ) -> None:
         self.index = index
         self.env = env
@@ -124,9 +124,14 @@ class AgentActor:
         self.trigger_time = None
 
     def advance(self, until: float) -> None:
-        """Run tentative steps completing by ``until`` (or up to this epoch's trigger)."""
+        """Run tentative steps completing by ``until`` (or up to this epoch's trigger).
+
+        A further window of the same epoch means that no cut can come before the end of
+        the previous one, so the steps buffered so far are committed first.
+        """
         if self.trigger_time is not None:
             return
+        self._commit(int(self.ints[chunk.BUFFERED]))
         while True:
             status = chunk.run_chunk(
                 self.env.cdf, self.env.mean_rewards, self.env.bernoulli, self.policy,
@@ -144,23 +149,32 @@ class AgentActor:
         """Keep the tentative steps completed by ``until``; True if the trigger is kept."""
         buffered = int(self.ints[chunk.BUFFERED])
         keep = int(np.searchsorted(self.values_buffer[:buffered, 1], until, side="right"))
+        self._commit(keep)
+        self.wasted_steps += buffered - keep
+        kept_trigger = self.trigger_time is not None and keep == buffered
+        if not kept_trigger:
+            self.trigger_time = None
+        return kept_trigger
+
+    def _commit(self, keep: int) -> None:
+        """Apply the first ``keep`` buffered steps, drop the others, empty the buffer."""
+        if not self.ints[chunk.BUFFERED]:
+            return
+        if not keep:
+            self.ints[:] = self.committed_ints
+            self.floats[:] = self.committed_floats
+            return
         chunk.commit(
             self.steps_buffer, self.values_buffer, keep, self.env.mean_rewards, self.env.gain,
             self.delta_transitions, self.delta_rewards, self.checkpoints, self.progress,
             self.regret, self.pseudo_regret,
         )
-        if keep:
-            self.committed_ints[chunk.STATE] = self.steps_buffer[keep - 1, 2]
-            self.committed_floats[chunk.TIME] = self.values_buffer[keep - 1, 1]
+        self.committed_ints[chunk.STATE] = self.steps_buffer[keep - 1, 2]
+        self.committed_floats[chunk.TIME] = self.values_buffer[keep - 1, 1]
         self.committed_ints[chunk.STEP] += keep
         self.delta_steps += keep
-        self.wasted_steps += buffered - keep
         self.ints[:] = self.committed_ints
         self.floats[:] = self.committed_floats
-        kept_trigger = self.trigger_time is not None and keep == buffered
-        if not kept_trigger:
-            self.trigger_time = None
-        return kept_trigger
 
     async def _request(self, until: float) -> None:
         self.triggers += 1

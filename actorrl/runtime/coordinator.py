@@ -103,8 +103,10 @@ class Coordinator:
         if not triggers or target >= T:
             await self._finish(stops if triggers else [T] * self.agents)
             return None
+        pauses: dict[float, msg.Pause] = {}  # one object per distinct stop: a broadcast
         for i in range(self.agents):
-            await self.transport.to_agent(i, msg.Pause(self.epoch, stops[i]))
+            pause = pauses.setdefault(stops[i], msg.Pause(self.epoch, stops[i]))
+            await self.transport.to_agent(i, pause)
         await self._collect_counts()
         return target
 
@@ -152,7 +154,6 @@ class Coordinator:
         self.log.samples.append(self.total)
         self.log.policies.append(policy)
         self.log.evi_iterations.append(iterations)
-        visits = self.transitions.sum(axis=2).tolist()
-        announcement = msg.Policy(self.epoch, time, policy.tolist(), visits)
+        announcement = msg.Policy(self.epoch, time, policy, self.transitions.sum(axis=2))
         for i in range(self.agents):
             await self.transport.to_agent(i, announcement)

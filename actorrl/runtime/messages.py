@@ -1,9 +1,12 @@
 """The typed messages of the runtime, identical for every transport, and their encoding.
 
 One encoding (compact JSON via msgspec, tagged by message type) is used on the wire and
-for the byte counts in-process. *Protocol* messages are those of the modelled algorithm
-and are what ``res.messages`` / ``res.bytes`` count; *control* messages only drive the
-exact simulation of simulated time (``res.control_messages``).
+for the byte counts in-process. In-process, array fields may hold numpy arrays (they
+encode exactly as the equivalent lists); decoded messages hold lists.
+
+*Protocol* messages are those of the modelled algorithm and are what ``res.messages`` /
+``res.bytes`` count; *control* messages only drive the exact simulation of simulated
+time (``res.control_messages``).
 """
 
 from __future__ import annotations
@@ -11,6 +14,7 @@ from __future__ import annotations
 from typing import ClassVar
 
 import msgspec
+import numba as nb
 import numpy as np
 
 
@@ -108,7 +112,13 @@ class Report(Message, frozen=True):
 
 AnyMessage = Policy | SyncRequest | Pause | Counts | Advance | Progress | Finish | Report
 
-_encoder = msgspec.json.Encoder()
+def _encode_numpy(obj: object) -> object:
+    if isinstance(obj, np.ndarray | np.generic):
+        return obj.tolist()
+    raise NotImplementedError(f"cannot encode {type(obj).__name__}")
+
+
+_encoder = msgspec.json.Encoder(enc_hook=_encode_numpy)
 _decoder = msgspec.json.Decoder(AnyMessage)
 
 
@@ -126,17 +136,57 @@ def counts_message(
     epoch: int, agent: int, steps: int, transitions: np.ndarray, reward_sums: np.ndarray
 ) -> Counts:
     """A sparse :class:`Counts` from dense ``(S, A, S)`` counts and ``(S, A)`` reward sums."""
-    idx = np.argwhere(transitions)
-    rows = np.column_stack([idx, transitions[tuple(idx.T)]]).tolist()
-    visited = np.argwhere(transitions.sum(axis=2))
-    rewards = [(int(s), int(a), float(reward_sums[s, a])) for s, a in visited]
-    return Counts(epoch, agent, steps, [tuple(r) for r in rows], rewards)
+    rows, rewards = _sparse(transitions, reward_sums)
+    return Counts(epoch, agent, steps, rows, rewards)
+
+
+@nb.njit(cache=True)
+def _sparse(transitions: np.ndarray, reward_sums: np.ndarray):
+    n_states, n_actions, _ = transitions.shape
+    n_rows = 0
+    n_pairs = 0
+    for s in range(n_states):
+        for a in range(n_actions):
+            visited = False
+            for s2 in range(n_states):
+                if transitions[s, a, s2]:
+                    n_rows += 1
+                    visited = True
+            n_pairs += visited
+    rows = np.empty((n_rows, 4), dtype=np.int64)
+    rewards = np.empty((n_pairs, 3))
+    i = 0
+    j = 0
+    for s in range(n_states):
+        for a in range(n_actions):
+            visited = False
+            for s2 in range(n_states):
+                count = transitions[s, a, s2]
+                if count:
+                    rows[i, 0] = s
+                    rows[i, 1] = a
+                    rows[i, 2] = s2
+                    rows[i, 3] = count
+                    i += 1
+                    visited = True
+            if visited:
+                rewards[j, 0] = s
+                rewards[j, 1] = a
+                rewards[j, 2] = reward_sums[s, a]
+                j += 1
+    return rows, rewards
 
 
 def add_counts(message: Counts, transitions: np.ndarray, reward_sums: np.ndarray) -> None:
     """Add a :class:`Counts` message's samples to dense arrays in place."""
-    if message.transitions:
-        rows = np.asarray(message.transitions, dtype=np.int64)
-        np.add.at(transitions, (rows[:, 0], rows[:, 1], rows[:, 2]), rows[:, 3])
-    for s, a, total in message.rewards:
-        reward_sums[s, a] += total
+    rows = np.asarray(message.transitions, dtype=np.int64).reshape(-1, 4)
+    rewards = np.asarray(message.rewards, dtype=np.float64).reshape(-1, 3)
+    _add_sparse(rows, rewards, transitions, reward_sums)
+
+
+@nb.njit(cache=True)
+def _add_sparse(rows, rewards, transitions, reward_sums):
+    for i in range(rows.shape[0]):
+        transitions[rows[i, 0], rows[i, 1], rows[i, 2]] += rows[i, 3]
+    for j in range(rewards.shape[0]):
+        reward_sums[int(rewards[j, 0]), int(rewards[j, 1])] += rewards[j, 2]

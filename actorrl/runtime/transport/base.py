@@ -21,17 +21,26 @@ class Accounting:
         self.bytes: Counter[str] = Counter()
         self.control_messages: Counter[str] = Counter()
         self.control_bytes: Counter[str] = Counter()
+        self._last: Message | None = None
+        self._last_size = 0
 
     def record(self, message: Message, size: int | None = None) -> None:
-        """Count one message; ``size`` defaults to the length of its encoding."""
-        if size is None:
-            size = len(encode(message))
-        if message.PROTOCOL:
-            self.messages[message.KIND] += 1
-            self.bytes[message.KIND] += size
-        else:
+        """Count one message, with its size for protocol messages.
+
+        ``size`` defaults to the length of the message's encoding (a broadcast object is
+        encoded once); control messages are only counted unless a size is given.
+        """
+        if not message.PROTOCOL:
             self.control_messages[message.KIND] += 1
-            self.control_bytes[message.KIND] += size
+            if size is not None:
+                self.control_bytes[message.KIND] += size
+            return
+        if size is None:
+            if message is not self._last:
+                self._last, self._last_size = message, len(encode(message))
+            size = self._last_size
+        self.messages[message.KIND] += 1
+        self.bytes[message.KIND] += size
 
 
 class Transport(ABC):

@@ -1,29 +1,28 @@
-"""In-process transport over asyncio queues (messages are passed as objects, counted with
-the byte size of their wire encoding)."""
+"""In-process transport over asyncio mailboxes (messages are passed as objects, counted
+with the byte size of their wire encoding)."""
 
 from __future__ import annotations
 
-import asyncio
-
 from actorrl.runtime.messages import Message
 from actorrl.runtime.transport.base import Transport
+from actorrl.runtime.transport.mailbox import Mailbox
 
 
 class QueueTransport(Transport):
-    """One asyncio queue per agent and one for the coordinator."""
+    """One mailbox per agent and one for the coordinator."""
 
     def __init__(self, agents: int) -> None:
         super().__init__(agents)
-        self._coordinator: asyncio.Queue[Message] = asyncio.Queue()
-        self._agents: list[asyncio.Queue[Message]] = [asyncio.Queue() for _ in range(agents)]
+        self._coordinator: Mailbox[Message] = Mailbox()
+        self._agents: list[Mailbox[Message]] = [Mailbox() for _ in range(agents)]
 
     async def to_coordinator(self, message: Message) -> None:
         self.accounting.record(message)
-        self._coordinator.put_nowait(message)
+        self._coordinator.put(message)
 
     async def to_agent(self, agent: int, message: Message) -> None:
         self.accounting.record(message)
-        self._agents[agent].put_nowait(message)
+        self._agents[agent].put(message)
 
     async def coordinator_inbox(self) -> Message:
         return await self._coordinator.get()

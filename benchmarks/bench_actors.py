@@ -1,0 +1,62 @@
+"""Actor runtime against the reference engine, side by side in one run.
+
+    python benchmarks/bench_actors.py [--repeat 5] [--horizon 100000] [--agents 16]
+
+Prints agent-steps/s of both engines on RiverSwim-6 with equal speeds (and their
+ratio), the cost of a heterogeneous fleet (lognormal durations, sigma 0.5) relative to
+the equal-speed actor run, and the fraction of wasted (cut-back) steps.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import actorrl
+from actorrl.envs import riverswim
+
+
+def best(fn, repeat: int):
+    result = fn()  # warm-up (compilation or cache load)
+    seconds = []
+    for _ in range(repeat):
+        start = time.perf_counter()
+        result = fn()
+        seconds.append(time.perf_counter() - start)
+    return min(seconds), result
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--repeat", type=int, default=5)
+    parser.add_argument("--horizon", type=float, default=100_000)
+    parser.add_argument("--agents", type=int, default=16)
+    args = parser.parse_args()
+    mdp = riverswim(6)
+    common = {"agents": args.agents, "horizon": args.horizon, "seed": 0}
+    runs = {
+        "reference": lambda: actorrl.simulate(mdp, engine="reference", **common),
+        "actors": lambda: actorrl.simulate(mdp, engine="actors", **common),
+        "actors, lognormal 0.5": lambda: actorrl.simulate(
+            mdp, engine="actors", speeds=actorrl.durations.lognormal(0.5), **common
+        ),
+    }
+    print(f"RiverSwim-6, dist-UCRL, M = {args.agents}, T = {args.horizon:g}, "
+          f"best of {args.repeat}")
+    print(f"{'run':<24} {'seconds':>8} {'agent-steps/s':>14} {'rounds':>7} {'wasted':>8}")
+    figures = {}
+    for name, fn in runs.items():
+        seconds, res = best(fn, args.repeat)
+        steps = int(res.steps.sum())
+        figures[name] = seconds
+        wasted = res.wasted_steps / steps
+        print(f"{name:<24} {seconds:>8.3f} {steps / seconds / 1e6:>12.2f} M "
+              f"{res.sync_rounds:>7} {wasted:>8.2%}")
+    print(f"\nactors / reference throughput: {figures['reference'] / figures['actors']:.2f}x "
+          "(target >= 0.5)")
+    print(f"heterogeneous / equal-speed actor time: "
+          f"{figures['actors, lognormal 0.5'] / figures['actors']:.2f}x (target <= 1.5)")
+
+
+if __name__ == "__main__":
+    main()
