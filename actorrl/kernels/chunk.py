@@ -99,7 +99,11 @@ def run_chunk(
 def commit(
     steps_buffer: np.ndarray,
     values_buffer: np.ndarray,
-    n_keep: int,
+    until: float,
+    ints: np.ndarray,
+    floats: np.ndarray,
+    committed_ints: np.ndarray,
+    committed_floats: np.ndarray,
     mean_rewards: np.ndarray,
     gain: float,
     transitions: np.ndarray,
@@ -108,12 +112,22 @@ def commit(
     progress: np.ndarray,
     regret: np.ndarray,
     pseudo_regret: np.ndarray,
-) -> None:
-    """Apply the first ``n_keep`` buffered steps to the counts and regret records.
+) -> int:
+    """Keep the buffered steps completed by ``until``, drop the rest; returns how many kept.
 
+    The kept steps go into the counts and regret records and advance the committed
+    position; the tentative position is reset to it and the buffer emptied.
     ``progress = [next checkpoint index, steps, realized reward, expected reward]``; a
     checkpoint is recorded once a later step arrives (or by :func:`finish_checkpoints`).
     """
+    buffered = ints[BUFFERED]
+    n_keep = np.searchsorted(values_buffer[:buffered, 1], until, side="right")
+    if n_keep > 0:
+        committed_ints[STATE] = steps_buffer[n_keep - 1, 2]
+        committed_ints[STEP] += n_keep
+        committed_floats[TIME] = values_buffer[n_keep - 1, 1]
+    ints[:] = committed_ints
+    floats[:] = committed_floats
     c = int(progress[0])
     steps = progress[1]
     realized = progress[2]
@@ -137,6 +151,48 @@ def commit(
     progress[1] = steps
     progress[2] = realized
     progress[3] = expected
+    return n_keep
+
+
+@nb.njit(cache=True)
+def take_sparse(transitions: np.ndarray, reward_sums: np.ndarray):
+    """Sparse rows ``[s, a, s_next, count]`` and ``[s, a, reward_sum]`` of the counts so
+    far, which are then reset to zero (an agent's upload)."""
+    n_states, n_actions, _ = transitions.shape
+    n_rows = 0
+    n_pairs = 0
+    for s in range(n_states):
+        for a in range(n_actions):
+            visited = False
+            for s2 in range(n_states):
+                if transitions[s, a, s2]:
+                    n_rows += 1
+                    visited = True
+            n_pairs += visited
+    rows = np.empty((n_rows, 4), dtype=np.int64)
+    rewards = np.empty((n_pairs, 3))
+    i = 0
+    j = 0
+    for s in range(n_states):
+        for a in range(n_actions):
+            visited = False
+            for s2 in range(n_states):
+                count = transitions[s, a, s2]
+                if count:
+                    rows[i, 0] = s
+                    rows[i, 1] = a
+                    rows[i, 2] = s2
+                    rows[i, 3] = count
+                    transitions[s, a, s2] = 0
+                    i += 1
+                    visited = True
+            if visited:
+                rewards[j, 0] = s
+                rewards[j, 1] = a
+                rewards[j, 2] = reward_sums[s, a]
+                j += 1
+            reward_sums[s, a] = 0.0
+    return rows, rewards
 
 
 @nb.njit(cache=True)

@@ -1,10 +1,10 @@
 """Counter-based randomness: every draw is a pure function of ``(seed, agent, step, slot)``.
 
 Agent ``i``'s ``n``-th step (``n >= 1``) uses slot ``NEXT_STATE`` for its next state,
-``REWARD`` for its Bernoulli reward and ``DURATION`` (and ``DURATION_2``) for its step
-duration; ``n = 0`` holds the initial state. Any schedule that honours the semantics
-therefore reproduces the same trajectory bit for bit, and steps simulated past a pause
-can be discarded and re-drawn identically later.
+``REWARD`` for its Bernoulli reward and ``DURATION`` for its step duration; ``n = 0``
+holds the initial state. Any schedule that honours the semantics therefore reproduces
+the same trajectory bit for bit, and steps simulated past a pause can be discarded and
+re-drawn identically later.
 
 The mixer is SplitMix64's finaliser (a bijection on 64-bit words) applied to chained keys.
 """
@@ -17,7 +17,6 @@ import numpy as np
 NEXT_STATE = 0
 REWARD = 1
 DURATION = 2
-DURATION_2 = 3
 
 _GOLDEN = np.uint64(0x9E3779B97F4A7C15)
 _M1 = np.uint64(0xBF58476D1CE4E5B9)

@@ -7,7 +7,7 @@ import math
 import numba as nb
 import numpy as np
 
-from actorrl.kernels.rng import DURATION, DURATION_2, NEXT_STATE, REWARD, step_key, uniform
+from actorrl.kernels.rng import DURATION, NEXT_STATE, REWARD, step_key, uniform
 
 CONSTANT = 0
 EXPONENTIAL = 1
@@ -61,16 +61,57 @@ def draw_step(
     return s_next, r
 
 
+# Wichura's AS 241 (PPND16), the standard normal quantile to about 1e-16.
+_A = (3.3871328727963666080, 1.3314166789178437745e2, 1.9715909503065514427e3,
+      1.3731693765509461125e4, 4.5921953931549871457e4, 6.7265770927008700853e4,
+      3.3430575583588128105e4, 2.5090809287301226727e3)
+_B = (1.0, 4.2313330701600911252e1, 6.8718700749205790830e2, 5.3941960214247511077e3,
+      2.1213794301586595867e4, 3.9307895800092710610e4, 2.8729085735721942674e4,
+      5.2264952788528545610e3)
+_C = (1.42343711074968357734, 4.63033784615654529590, 5.76949722146069140550,
+      3.64784832476320460504, 1.27045825245236838258, 2.41780725177450611770e-1,
+      2.27238449892691845833e-2, 7.74545014278341407640e-4)
+_D = (1.0, 2.05319162663775882187, 1.67638483018380384940, 6.89767334985100004550e-1,
+      1.48103976427480074590e-1, 1.51986665636164571966e-2, 5.47593808499534494600e-4,
+      1.05075007164441684324e-9)
+_E = (6.65790464350110377720, 5.46378491116411436990, 1.78482653991729133580,
+      2.96560571828504891230e-1, 2.65321895265761230930e-2, 1.24266094738807843860e-3,
+      2.71155556874348757815e-5, 2.01033439929228813265e-7)
+_F = (1.0, 5.99832206555887937690e-1, 1.36929880922735805310e-1, 1.48753612908506148525e-2,
+      7.86869131145613259100e-4, 1.84631831751005468180e-5, 1.42151175831644588870e-7,
+      2.04426310338993978564e-15)
+
+
+@nb.njit(cache=True, inline="always")
+def _ratio(num, den, x: float) -> float:
+    p = num[7]
+    q = den[7]
+    for k in range(6, -1, -1):
+        p = p * x + num[k]
+        q = q * x + den[k]
+    return p / q
+
+
+@nb.njit(cache=True)
+def normal_quantile(u: float) -> float:
+    """The standard normal quantile of ``u`` in (0, 1) (AS 241)."""
+    q = u - 0.5
+    if abs(q) <= 0.425:
+        return q * _ratio(_A, _B, 0.180625 - q * q)
+    r = math.sqrt(-math.log(u if q < 0.0 else 1.0 - u))
+    z = _ratio(_C, _D, r - 1.6) if r <= 5.0 else _ratio(_E, _F, r - 5.0)
+    return -z if q < 0.0 else z
+
+
 @nb.njit(cache=True, inline="always")
 def step_duration(kind: int, speed: float, sigma: float, seed: int, agent: int, step: int) -> float:
     """Simulated duration of agent ``agent``'s ``step``-th step; its mean is ``1 / speed``."""
     if kind == CONSTANT:
         return 1.0 / speed
-    key = step_key(seed, agent, step)
-    u = uniform(key, DURATION)
+    u = uniform(step_key(seed, agent, step), DURATION)
     if kind == EXPONENTIAL:
         return -math.log1p(-u) / speed
-    # Lognormal with mean 1/speed: exp(mu + sigma z), mu = -log(speed) - sigma^2 / 2.
-    u2 = uniform(key, DURATION_2)
-    z = math.sqrt(-2.0 * math.log1p(-u)) * math.cos(2.0 * math.pi * u2)
-    return math.exp(-math.log(speed) - 0.5 * sigma * sigma + sigma * z)
+    # Lognormal with mean 1/speed: exp(sigma z - sigma^2 / 2) / speed, z = Phi^-1(u), where
+    # u is moved to the middle of its 2^-53 cell so that it is never 0.
+    z = normal_quantile(u + 5.551115123125783e-17)
+    return math.exp(sigma * z - 0.5 * sigma * sigma) / speed

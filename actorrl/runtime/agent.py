@@ -131,7 +131,7 @@ class AgentActor:
         """
         if self.trigger_time is not None:
             return
-        self._commit(int(self.ints[chunk.BUFFERED]))
+        self._commit(np.inf)
         while True:
             status = chunk.run_chunk(
                 self.env.cdf, self.env.mean_rewards, self.env.bernoulli, self.policy,
@@ -148,33 +148,25 @@ class AgentActor:
     def cut(self, until: float) -> bool:
         """Keep the tentative steps completed by ``until``; True if the trigger is kept."""
         buffered = int(self.ints[chunk.BUFFERED])
-        keep = int(np.searchsorted(self.values_buffer[:buffered, 1], until, side="right"))
-        self._commit(keep)
+        keep = self._commit(until)
         self.wasted_steps += buffered - keep
         kept_trigger = self.trigger_time is not None and keep == buffered
         if not kept_trigger:
             self.trigger_time = None
         return kept_trigger
 
-    def _commit(self, keep: int) -> None:
-        """Apply the first ``keep`` buffered steps, drop the others, empty the buffer."""
+    def _commit(self, until: float) -> int:
+        """Commit the buffered steps completed by ``until``; returns how many."""
         if not self.ints[chunk.BUFFERED]:
-            return
-        if not keep:
-            self.ints[:] = self.committed_ints
-            self.floats[:] = self.committed_floats
-            return
-        chunk.commit(
-            self.steps_buffer, self.values_buffer, keep, self.env.mean_rewards, self.env.gain,
+            return 0
+        keep = chunk.commit(
+            self.steps_buffer, self.values_buffer, until, self.ints, self.floats,
+            self.committed_ints, self.committed_floats, self.env.mean_rewards, self.env.gain,
             self.delta_transitions, self.delta_rewards, self.checkpoints, self.progress,
             self.regret, self.pseudo_regret,
         )
-        self.committed_ints[chunk.STATE] = self.steps_buffer[keep - 1, 2]
-        self.committed_floats[chunk.TIME] = self.values_buffer[keep - 1, 1]
-        self.committed_ints[chunk.STEP] += keep
         self.delta_steps += keep
-        self.ints[:] = self.committed_ints
-        self.floats[:] = self.committed_floats
+        return keep
 
     async def _request(self, until: float) -> None:
         self.triggers += 1
@@ -183,11 +175,8 @@ class AgentActor:
         )
 
     async def _upload(self) -> None:
-        counts = msg.counts_message(
-            self.epoch, self.index, self.delta_steps, self.delta_transitions, self.delta_rewards
-        )
-        self.delta_transitions[:] = 0
-        self.delta_rewards[:] = 0.0
+        rows, rewards = chunk.take_sparse(self.delta_transitions, self.delta_rewards)
+        counts = msg.Counts(self.epoch, self.index, self.delta_steps, rows, rewards)
         self.delta_steps = 0
         await self.transport.to_coordinator(counts)
 

@@ -46,6 +46,7 @@ class Coordinator:
         max_evi_iterations: int = 100_000,
     ) -> None:
         self.agents = agents
+        self.everyone = list(range(agents))
         self.horizon = horizon
         self.transport = transport
         self.latency = latency
@@ -81,8 +82,7 @@ class Coordinator:
         until = min(T, start + window)
         active = list(range(self.agents))
         while True:
-            for i in active:
-                await self.transport.to_agent(i, msg.Advance(self.epoch, until))
+            await self.transport.broadcast(active, msg.Advance(self.epoch, until))
             for _ in active:
                 progress = await self.transport.coordinator_inbox()
                 if progress.trigger is not None:
@@ -103,10 +103,9 @@ class Coordinator:
         if not triggers or target >= T:
             await self._finish(stops if triggers else [T] * self.agents)
             return None
-        pauses: dict[float, msg.Pause] = {}  # one object per distinct stop: a broadcast
-        for i in range(self.agents):
-            pause = pauses.setdefault(stops[i], msg.Pause(self.epoch, stops[i]))
-            await self.transport.to_agent(i, pause)
+        for stop in sorted(set(stops)):  # one broadcast per distinct stop
+            receivers = [i for i in range(self.agents) if stops[i] == stop]
+            await self.transport.broadcast(receivers, msg.Pause(self.epoch, stop))
         await self._collect_counts()
         return target
 
@@ -114,14 +113,12 @@ class Coordinator:
         """One epoch of the periodic baseline: a sync at the next multiple of ``period``."""
         boundary = start + self.period
         if boundary >= self.horizon:
-            for i in range(self.agents):
-                await self.transport.to_agent(i, msg.Advance(self.epoch, self.horizon))
+            await self.transport.broadcast(self.everyone, msg.Advance(self.epoch, self.horizon))
             for _ in range(self.agents):
                 await self.transport.coordinator_inbox()
             await self._finish([self.horizon] * self.agents)
             return None
-        for i in range(self.agents):
-            await self.transport.to_agent(i, msg.Advance(self.epoch, boundary, upload=True))
+        await self.transport.broadcast(self.everyone, msg.Advance(self.epoch, boundary, True))
         await self._collect_counts()
         return boundary
 
@@ -155,5 +152,4 @@ class Coordinator:
         self.log.policies.append(policy)
         self.log.evi_iterations.append(iterations)
         announcement = msg.Policy(self.epoch, time, policy, self.transitions.sum(axis=2))
-        for i in range(self.agents):
-            await self.transport.to_agent(i, announcement)
+        await self.transport.broadcast(self.everyone, announcement)

@@ -132,51 +132,6 @@ def decode(data: bytes) -> Message:
     return _decoder.decode(data)
 
 
-def counts_message(
-    epoch: int, agent: int, steps: int, transitions: np.ndarray, reward_sums: np.ndarray
-) -> Counts:
-    """A sparse :class:`Counts` from dense ``(S, A, S)`` counts and ``(S, A)`` reward sums."""
-    rows, rewards = _sparse(transitions, reward_sums)
-    return Counts(epoch, agent, steps, rows, rewards)
-
-
-@nb.njit(cache=True)
-def _sparse(transitions: np.ndarray, reward_sums: np.ndarray):
-    n_states, n_actions, _ = transitions.shape
-    n_rows = 0
-    n_pairs = 0
-    for s in range(n_states):
-        for a in range(n_actions):
-            visited = False
-            for s2 in range(n_states):
-                if transitions[s, a, s2]:
-                    n_rows += 1
-                    visited = True
-            n_pairs += visited
-    rows = np.empty((n_rows, 4), dtype=np.int64)
-    rewards = np.empty((n_pairs, 3))
-    i = 0
-    j = 0
-    for s in range(n_states):
-        for a in range(n_actions):
-            visited = False
-            for s2 in range(n_states):
-                count = transitions[s, a, s2]
-                if count:
-                    rows[i, 0] = s
-                    rows[i, 1] = a
-                    rows[i, 2] = s2
-                    rows[i, 3] = count
-                    i += 1
-                    visited = True
-            if visited:
-                rewards[j, 0] = s
-                rewards[j, 1] = a
-                rewards[j, 2] = reward_sums[s, a]
-                j += 1
-    return rows, rewards
-
-
 def add_counts(message: Counts, transitions: np.ndarray, reward_sums: np.ndarray) -> None:
     """Add a :class:`Counts` message's samples to dense arrays in place."""
     rows = np.asarray(message.transitions, dtype=np.int64).reshape(-1, 4)

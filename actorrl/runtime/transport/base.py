@@ -24,23 +24,23 @@ class Accounting:
         self._last: Message | None = None
         self._last_size = 0
 
-    def record(self, message: Message, size: int | None = None) -> None:
+    def record(self, message: Message, size: int | None = None, copies: int = 1) -> None:
         """Count one message, with its size for protocol messages.
 
         ``size`` defaults to the length of the message's encoding (a broadcast object is
         encoded once); control messages are only counted unless a size is given.
         """
         if not message.PROTOCOL:
-            self.control_messages[message.KIND] += 1
+            self.control_messages[message.KIND] += copies
             if size is not None:
-                self.control_bytes[message.KIND] += size
+                self.control_bytes[message.KIND] += size * copies
             return
         if size is None:
             if message is not self._last:
                 self._last, self._last_size = message, len(encode(message))
             size = self._last_size
-        self.messages[message.KIND] += 1
-        self.bytes[message.KIND] += size
+        self.messages[message.KIND] += copies
+        self.bytes[message.KIND] += size * copies
 
 
 class Transport(ABC):
@@ -57,6 +57,11 @@ class Transport(ABC):
     @abstractmethod
     async def to_agent(self, agent: int, message: Message) -> None:
         """Send ``message`` from the coordinator to ``agent``."""
+
+    async def broadcast(self, agents: list[int], message: Message) -> None:
+        """Send the same ``message`` to each of ``agents`` (one message per agent)."""
+        for agent in agents:
+            await self.to_agent(agent, message)
 
     @abstractmethod
     async def coordinator_inbox(self) -> Message:

@@ -24,6 +24,11 @@ class QueueTransport(Transport):
         self.accounting.record(message)
         self._agents[agent].put(message)
 
+    async def broadcast(self, agents: list[int], message: Message) -> None:
+        self.accounting.record(message, copies=len(agents))
+        for agent in agents:
+            self._agents[agent].put(message)
+
     async def coordinator_inbox(self) -> Message:
         return await self._coordinator.get()
 
