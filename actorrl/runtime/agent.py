@@ -107,7 +107,8 @@ class AgentActor:
                     await self._request(message.until)
                 await self._upload()
             elif isinstance(message, msg.Finish):
-                if self.cut(message.until) and self.trigger_time < message.until:
+                # A request sent before the horizon counts even if no sync can follow it.
+                if self.cut(message.until) and self.trigger_time < message.horizon:
                     await self._request(message.until)
                 chunk.finish_checkpoints(self.env.gain, self.checkpoints, self.progress,
                                          self.regret, self.pseudo_regret)

@@ -133,7 +133,7 @@ class Coordinator:
 
     async def _finish(self, stops: list[float]) -> None:
         for i in range(self.agents):
-            await self.transport.to_agent(i, msg.Finish(stops[i]))
+            await self.transport.to_agent(i, msg.Finish(stops[i], self.horizon))
         reports: dict[int, msg.Report] = {}
         while len(reports) < self.agents:
             message = await self.transport.coordinator_inbox()

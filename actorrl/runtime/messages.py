@@ -90,11 +90,13 @@ class Progress(Message, frozen=True):
 
 
 class Finish(Message, frozen=True):
-    """Control: the run ends; keep the steps completed by ``until`` and report."""
+    """Control: the run (of simulated length ``horizon``) ends; keep the steps completed
+    by ``until`` and report."""
 
     KIND: ClassVar[str] = "finish"
     PROTOCOL: ClassVar[bool] = False
     until: float
+    horizon: float
 
 
 class Report(Message, frozen=True):

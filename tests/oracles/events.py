@@ -1,0 +1,110 @@
+"""A slow, per-step, event-driven simulation of dist-UCRL at any speeds and latency.
+
+Agent-steps are executed one by one in order of (completion time, agent). The first
+triggering step at ``tau*`` fixes the epoch's end: agents keep stepping until
+``tau* + latency`` (an agent that triggers stops at its own trigger), then everybody
+synchronises. Only the draws and durations (pure functions of ``(seed, i, n)``) and the
+textbook SYNCHRONIZE of :mod:`oracles.lockstep` are shared with the code under test.
+"""
+
+from __future__ import annotations
+
+import heapq
+from dataclasses import dataclass, field
+
+import numba as nb
+import numpy as np
+
+from actorrl.kernels.rng import NEXT_STATE, REWARD, uniforms
+from actorrl.kernels.step import step_duration
+from oracles.lockstep import _sample, textbook_synchronize
+
+
+@nb.njit(cache=True)
+def _duration(kind, speed, sigma, seed, agent, step):
+    return step_duration(kind, speed, sigma, seed, agent, step)
+
+
+@dataclass
+class EventRun:
+    sync_times: list[float] = field(default_factory=list)
+    policies: list[list[int]] = field(default_factory=list)
+    triggers: list[int] = field(default_factory=list)
+    steps: list[int] = field(default_factory=list)
+    regret: np.ndarray | None = None
+
+
+def run(mdp, agents, horizon, seed, kind, speeds, sigma, checkpoints, gain, latency=0.0,
+        speed_aware=False, period=None) -> EventRun:
+    n_states, n_actions = mdp.n_states, mdp.n_actions
+    counts = np.zeros((n_states, n_actions, n_states), dtype=np.int64)
+    reward_sums = np.zeros((n_states, n_actions))
+    state = [_sample(mdp.initial, uniforms(seed, i, 0, NEXT_STATE)) for i in range(agents)]
+    step = [0] * agents
+    clock = [0.0] * agents
+    history: list[list[tuple[float, float]]] = [[] for _ in range(agents)]  # (time, reward)
+    out = EventRun(triggers=[0] * agents)
+    total = 0
+
+    def next_time(i):
+        return clock[i] + _duration(kind, speeds[i], sigma, seed, i, step[i] + 1)
+
+    sync_time = 0.0
+    while True:
+        policy = textbook_synchronize(counts, reward_sums, agents, total)
+        out.sync_times.append(sync_time)
+        out.policies.append([int(a) for a in policy])
+        start = counts.sum(axis=2)
+        epoch_visits = np.zeros((agents, n_states, n_actions), dtype=np.int64)
+        limit = horizon if period is None else min(horizon, sync_time + period)
+        tau = None
+        stopped = set()
+        heap = [(next_time(i), i) for i in range(agents)]
+        heapq.heapify(heap)
+        while heap:
+            t, i = heapq.heappop(heap)
+            if t > limit or i in stopped:
+                continue
+            s = state[i]
+            a = int(policy[s])
+            step[i] += 1
+            s2 = _sample(mdp.transitions[s, a], uniforms(seed, i, step[i], NEXT_STATE))
+            r = float(mdp.rewards[s, a])
+            if not mdp.deterministic_rewards:
+                r = 1.0 if uniforms(seed, i, step[i], REWARD) < r else 0.0
+            counts[s, a, s2] += 1
+            reward_sums[s, a] += r
+            total += 1
+            history[i].append((t, r))
+            clock[i] = t
+            state[i] = s2
+            epoch_visits[i, s, a] += 1
+            if period is None:
+                # nu >= max(1, N) * share, cross-multiplied: share = v_i / sum(v) or 1 / M
+                scale, share = (sum(speeds), speeds[i]) if speed_aware else (agents, 1.0)
+                if epoch_visits[i, s, a] * scale >= max(1, start[s, a]) * share:
+                    stopped.add(i)
+                    if t < horizon:
+                        out.triggers[i] += 1
+                    if tau is None:
+                        tau = t
+                        limit = min(horizon, t + latency)
+                    continue
+            heapq.heappush(heap, (next_time(i), i))
+        if period is not None:
+            sync_time = limit
+            if limit >= horizon:
+                break
+            continue
+        if tau is None or tau + latency >= horizon:
+            break
+        sync_time = tau + latency
+    out.steps = step[:]
+    regret = np.empty((agents, len(checkpoints)))
+    for i in range(agents):
+        times = np.array([h[0] for h in history[i]])
+        rewards = np.cumsum([0.0] + [h[1] for h in history[i]])
+        done = np.searchsorted(times, checkpoints, side="right")
+        regret[i] = gain * done - rewards[done]
+    out.regret = regret
+    return out

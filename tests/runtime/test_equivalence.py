@@ -1,0 +1,62 @@
+"""The actor runtime equals the reference engine where the semantics say it must."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import actorrl
+from actorrl.envs import gridworld, riverswim
+
+ENVIRONMENTS = {"riverswim6": riverswim(6), "gridworld": gridworld()}
+
+
+def assert_same_trajectory(ref, act):
+    np.testing.assert_array_equal(act.sync_times, ref.sync_times)
+    np.testing.assert_array_equal(act.sync_samples, ref.sync_samples)
+    np.testing.assert_array_equal(act.policies, ref.policies)
+    np.testing.assert_array_equal(act.triggers, ref.triggers)
+    np.testing.assert_array_equal(act.steps, ref.steps)
+    np.testing.assert_array_equal(act.checkpoints, ref.checkpoints)
+    np.testing.assert_allclose(act.regret, ref.regret, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(act.pseudo_regret, ref.pseudo_regret, rtol=0, atol=1e-9)
+    assert act.messages == ref.messages
+
+
+@pytest.mark.parametrize("agents", [1, 4, 16])
+@pytest.mark.parametrize("env", list(ENVIRONMENTS))
+def test_dist_ucrl_actors_equal_reference(env, agents):
+    mdp = ENVIRONMENTS[env]
+    for seed in (0, 1):
+        kwargs = {"agents": agents, "horizon": 30_000, "seed": seed}
+        ref = actorrl.simulate(mdp, engine="reference", **kwargs)
+        act = actorrl.simulate(mdp, engine="actors", **kwargs)
+        assert_same_trajectory(ref, act)
+        assert act.engine == "actors" and act.sync_rounds > 10
+
+
+@pytest.mark.parametrize(
+    ("algorithm", "agents", "extra"),
+    [("ucrl2", 1, {}), ("periodic", 4, {"period": 250}), ("periodic", 3, {"period": 1})],
+)
+def test_other_algorithms_actors_equal_reference(algorithm, agents, extra):
+    mdp = ENVIRONMENTS["riverswim6"]
+    kwargs = {"algorithm": algorithm, "agents": agents, "horizon": 5_000, "seed": 3, **extra}
+    assert_same_trajectory(actorrl.simulate(mdp, **kwargs),
+                           actorrl.simulate(mdp, engine="actors", **kwargs))
+
+
+def test_speed_aware_trigger_equals_paper_rule_at_equal_speeds():
+    mdp = ENVIRONMENTS["riverswim6"]
+    kwargs = {"agents": 4, "horizon": 10_000, "seed": 2, "engine": "actors"}
+    assert_same_trajectory(actorrl.simulate(mdp, **kwargs),
+                           actorrl.simulate(mdp, trigger="speed-aware", **kwargs))
+
+
+def test_bytes_are_the_encoded_sizes_of_the_protocol_messages():
+    res = actorrl.simulate(ENVIRONMENTS["riverswim6"], agents=4, horizon=2_000, engine="actors")
+    assert set(res.bytes) == set(res.messages)
+    for kind, count in res.messages.items():
+        assert res.bytes[kind] > 10 * count  # every JSON message is tens of bytes
+    assert res.control_messages["advance"] == res.control_messages["progress"]
+    assert res.wasted_steps >= 0
