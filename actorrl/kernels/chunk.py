@@ -156,8 +156,8 @@ def commit(
 
 @nb.njit(cache=True)
 def take_sparse(transitions: np.ndarray, reward_sums: np.ndarray):
-    """Sparse rows ``[s, a, s_next, count]`` and ``[s, a, reward_sum]`` of the counts so
-    far, which are then reset to zero (an agent's upload)."""
+    """Sparse ``[s, a, s_next, count]`` rows, visited ``[s, a]`` pairs and their reward
+    sums of the counts so far, which are then reset to zero (an agent's upload)."""
     n_states, n_actions, _ = transitions.shape
     n_rows = 0
     n_pairs = 0
@@ -170,7 +170,8 @@ def take_sparse(transitions: np.ndarray, reward_sums: np.ndarray):
                     visited = True
             n_pairs += visited
     rows = np.empty((n_rows, 4), dtype=np.int64)
-    rewards = np.empty((n_pairs, 3))
+    pairs = np.empty((n_pairs, 2), dtype=np.int64)
+    sums = np.empty(n_pairs)
     i = 0
     j = 0
     for s in range(n_states):
@@ -187,12 +188,12 @@ def take_sparse(transitions: np.ndarray, reward_sums: np.ndarray):
                     i += 1
                     visited = True
             if visited:
-                rewards[j, 0] = s
-                rewards[j, 1] = a
-                rewards[j, 2] = reward_sums[s, a]
+                pairs[j, 0] = s
+                pairs[j, 1] = a
+                sums[j] = reward_sums[s, a]
                 j += 1
             reward_sums[s, a] = 0.0
-    return rows, rewards
+    return rows, pairs, sums
 
 
 @nb.njit(cache=True)

@@ -176,8 +176,8 @@ class AgentActor:
         )
 
     async def _upload(self) -> None:
-        rows, rewards = chunk.take_sparse(self.delta_transitions, self.delta_rewards)
-        counts = msg.Counts(self.epoch, self.index, self.delta_steps, rows, rewards)
+        rows, pairs, sums = chunk.take_sparse(self.delta_transitions, self.delta_rewards)
+        counts = msg.Counts(self.epoch, self.index, self.delta_steps, rows, pairs, sums)
         self.delta_steps = 0
         await self.transport.to_coordinator(counts)
 

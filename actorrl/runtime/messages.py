@@ -55,7 +55,8 @@ class Pause(Message, frozen=True):
 class Counts(Message, frozen=True):
     """Agent → coordinator: the samples of its epoch, sparse.
 
-    ``transitions`` rows are ``[s, a, s_next, count]``, ``rewards`` rows ``[s, a, sum]``.
+    ``transitions`` rows are ``[s, a, s_next, count]``; ``reward_sums[j]`` is the sum of
+    the rewards received at pair ``pairs[j] = [s, a]``.
     """
 
     KIND: ClassVar[str] = "counts"
@@ -63,7 +64,8 @@ class Counts(Message, frozen=True):
     agent: int
     steps: int
     transitions: list[tuple[int, int, int, int]]
-    rewards: list[tuple[int, int, float]]
+    pairs: list[tuple[int, int]]
+    reward_sums: list[float]
 
 
 class Advance(Message, frozen=True):
@@ -137,13 +139,14 @@ def decode(data: bytes) -> Message:
 def add_counts(message: Counts, transitions: np.ndarray, reward_sums: np.ndarray) -> None:
     """Add a :class:`Counts` message's samples to dense arrays in place."""
     rows = np.asarray(message.transitions, dtype=np.int64).reshape(-1, 4)
-    rewards = np.asarray(message.rewards, dtype=np.float64).reshape(-1, 3)
-    _add_sparse(rows, rewards, transitions, reward_sums)
+    pairs = np.asarray(message.pairs, dtype=np.int64).reshape(-1, 2)
+    sums = np.asarray(message.reward_sums, dtype=np.float64)
+    _add_sparse(rows, pairs, sums, transitions, reward_sums)
 
 
 @nb.njit(cache=True)
-def _add_sparse(rows, rewards, transitions, reward_sums):
+def _add_sparse(rows, pairs, sums, transitions, reward_sums):
     for i in range(rows.shape[0]):
         transitions[rows[i, 0], rows[i, 1], rows[i, 2]] += rows[i, 3]
-    for j in range(rewards.shape[0]):
-        reward_sums[int(rewards[j, 0]), int(rewards[j, 1])] += rewards[j, 2]
+    for j in range(pairs.shape[0]):
+        reward_sums[pairs[j, 0], pairs[j, 1]] += sums[j]

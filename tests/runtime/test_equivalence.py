@@ -60,3 +60,12 @@ def test_bytes_are_the_encoded_sizes_of_the_protocol_messages():
         assert res.bytes[kind] > 10 * count  # every JSON message is tens of bytes
     assert res.control_messages["advance"] == res.control_messages["progress"]
     assert res.wasted_steps >= 0
+
+
+def test_a_trigger_on_the_final_step_starts_no_epoch_in_either_engine():
+    mdp = ENVIRONMENTS["riverswim6"]
+    last = int(actorrl.simulate(mdp, agents=4, horizon=5_000, seed=0).sync_times[10])
+    ref = actorrl.simulate(mdp, agents=4, horizon=last, seed=0)
+    act = actorrl.simulate(mdp, agents=4, horizon=last, seed=0, engine="actors")
+    assert ref.sync_rounds == 10 and ref.sync_times[-1] < last
+    assert_same_trajectory(ref, act)

@@ -1,0 +1,77 @@
+"""Mailboxes, the queue transport's accounting, and the clocks (no wall-clock sleeping)."""
+
+from __future__ import annotations
+
+import asyncio
+
+import pytest
+
+from actorrl.runtime import messages as msg
+from actorrl.runtime.clock import VirtualClock, WallClock
+from actorrl.runtime.transport import QueueTransport
+from actorrl.runtime.transport.mailbox import Mailbox
+
+
+async def test_mailbox_delivers_in_order_and_wakes_its_consumer():
+    box: Mailbox[int] = Mailbox()
+    consumer = asyncio.create_task(box.get())
+    await asyncio.sleep(0)
+    assert not consumer.done()
+    box.put(1)
+    assert await consumer == 1
+    for i in range(5):
+        box.put(i)
+    assert [await box.get() for _ in range(5)] == [0, 1, 2, 3, 4]
+
+
+async def test_mailbox_refuses_a_second_consumer():
+    box: Mailbox[int] = Mailbox()
+    first = asyncio.create_task(box.get())
+    await asyncio.sleep(0)
+    with pytest.raises(RuntimeError, match="single consumer"):
+        await box.get()
+    box.put(7)
+    assert await first == 7
+
+
+async def test_queue_transport_counts_messages_and_wire_bytes():
+    transport = QueueTransport(3)
+    policy = msg.Policy(0, 0.0, [0, 1], [[0, 0], [0, 0]])
+    await transport.broadcast([0, 1, 2], policy)
+    await transport.to_coordinator(msg.SyncRequest(0, 2, 4.0))
+    await transport.to_agent(1, msg.Advance(0, 5.0))
+    assert [await transport.agent_inbox(i) for i in range(3)] == [policy] * 3
+    assert await transport.agent_inbox(1) == msg.Advance(0, 5.0)
+    assert await transport.coordinator_inbox() == msg.SyncRequest(0, 2, 4.0)
+    accounting = transport.accounting
+    assert accounting.messages == {"policy": 3, "sync_request": 1}
+    assert accounting.bytes["policy"] == 3 * len(msg.encode(policy))
+    assert accounting.bytes["sync_request"] == len(msg.encode(msg.SyncRequest(0, 2, 4.0)))
+    assert accounting.control_messages == {"advance": 1}
+
+
+async def test_virtual_clock_never_sleeps(monkeypatch):
+    async def forbidden(delay):
+        raise AssertionError("slept")
+
+    monkeypatch.setattr(asyncio, "sleep", forbidden)
+    clock = VirtualClock()
+    await clock.wait_until(1e9)
+    assert clock.now == 1e9
+
+
+async def test_wall_clock_waits_the_scaled_remaining_time(monkeypatch):
+    waited: list[float] = []
+
+    async def record(delay):
+        waited.append(delay)
+
+    monkeypatch.setattr(asyncio, "sleep", record)
+    monkeypatch.setattr("time.monotonic", lambda: 100.0)
+    clock = WallClock(seconds_per_unit=0.01, start=99.0)
+    assert clock.now == pytest.approx(100.0)
+    await clock.wait_until(150.0)  # 1.5 s after start, 0.5 s from now
+    await clock.wait_until(10.0)  # already past: no wait
+    assert waited == [pytest.approx(0.5)]
+    with pytest.raises(ValueError, match="seconds_per_unit"):
+        WallClock(0.0)
