@@ -89,9 +89,6 @@ def simulate(
             )
         return _reference(mdp, algorithm, agents, horizon, seed, period, checkpoints,
                           max_evi_iterations)
-    if algorithm == "mod-ucrl2":
-        raise ValueError("mod-ucrl2 on engine='actors' is not available yet: use 'reference'")
-
     from actorrl.runtime.simulation import simulate_actors
 
     return simulate_actors(

@@ -54,12 +54,14 @@ class AgentActor:
         transport: Transport,
         clock: VirtualClock | WallClock,
         buffer_size: int = 1 << 14,
+        report_steps: bool = False,
     ) -> None:
         self.index = index
         self.env = env
         self.transport = transport
         self.clock = clock
         self.trigger_scale = trigger_scale
+        self.report_steps = report_steps  # mod-UCRL2: the server checks every step
         self.trigger_share = trigger_share
         self.checkpoints = checkpoints
         s, a = env.n_states, env.n_actions
@@ -98,10 +100,7 @@ class AgentActor:
                     self.cut(message.until)
                     await self._upload()
                 else:
-                    await self.transport.to_coordinator(
-                        msg.Progress(self.epoch, self.index, float(self.floats[chunk.TIME]),
-                                     self.trigger_time)
-                    )
+                    await self.transport.to_coordinator(self._progress())
             elif isinstance(message, msg.Pause):
                 if self.cut(message.until):
                     await self._request(message.until)
@@ -116,6 +115,15 @@ class AgentActor:
                 return
             else:
                 raise TypeError(f"agent {self.index} cannot handle {type(message).__name__}")
+
+    def _progress(self) -> msg.Progress:
+        time = float(self.floats[chunk.TIME])
+        if not self.report_steps:
+            return msg.Progress(self.epoch, self.index, time, self.trigger_time)
+        n = int(self.ints[chunk.BUFFERED])
+        times = self.values_buffer[:n, 1].copy()
+        pairs = self.steps_buffer[:n, :2].copy()
+        return msg.Progress(self.epoch, self.index, time, None, times, pairs)
 
     def _begin_epoch(self, message: msg.Policy) -> None:
         self.epoch = message.epoch

@@ -15,6 +15,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from actorrl.kernels.interleave import first_doubling_trigger
 from actorrl.learn.synchronize import synchronize
 from actorrl.runtime import messages as msg
 from actorrl.runtime.transport.base import Transport
@@ -32,7 +33,8 @@ class SyncLog:
 
 
 class Coordinator:
-    """Runs dist-UCRL's (or the periodic baseline's) synchronisations for ``agents`` agents."""
+    """Runs the synchronisations of dist-UCRL, the periodic baseline or (``interleaved``)
+    mod-UCRL2's server for ``agents`` agents."""
 
     def __init__(
         self,
@@ -43,6 +45,7 @@ class Coordinator:
         transport: Transport,
         latency: float = 0.0,
         period: float | None = None,
+        interleaved: bool = False,
         max_evi_iterations: int = 100_000,
     ) -> None:
         self.agents = agents
@@ -51,6 +54,8 @@ class Coordinator:
         self.transport = transport
         self.latency = latency
         self.period = period
+        self.interleaved = interleaved
+        self.server_triggers = [0] * agents
         self.max_evi_iterations = max_evi_iterations
         self.transitions = np.zeros((n_states, n_actions, n_states), dtype=np.int64)
         self.reward_sums = np.zeros((n_states, n_actions))
@@ -65,6 +70,8 @@ class Coordinator:
         while True:
             if self.period:
                 stop_all = await self._scheduled_cut(start)
+            elif self.interleaved:
+                stop_all = await self._find_interleaved_cut(start, length)
             else:
                 stop_all = await self._find_cut(start, length)
             if stop_all is None:
@@ -108,6 +115,40 @@ class Coordinator:
             await self.transport.broadcast(receivers, msg.Pause(self.epoch, stop))
         await self._collect_counts()
         return target
+
+    async def _find_interleaved_cut(self, start: float, length: float) -> float | None:
+        """One mod-UCRL2 epoch: the server checks after every agent-step, in order of
+        (completion time, agent); returns the sync time, or None at the end of the run."""
+        T = self.horizon
+        visits = np.zeros_like(self.reward_sums, dtype=np.int64)
+        epoch_start = self.transitions.sum(axis=2)
+        window = max(length, 1e-9)
+        until = min(T, start + window)
+        while True:
+            await self.transport.broadcast(self.everyone, msg.Advance(self.epoch, until))
+            reports = sorted([await self.transport.coordinator_inbox()
+                              for _ in self.everyone], key=lambda p: p.agent)
+            times = np.concatenate([np.asarray(p.times, dtype=np.float64) for p in reports])
+            pairs = np.concatenate(
+                [np.asarray(p.pairs, dtype=np.int64).reshape(-1, 2) for p in reports]
+            )
+            agents = np.repeat(self.everyone, [len(p.times) for p in reports])
+            order = np.lexsort((agents, times))
+            k = first_doubling_trigger(pairs, order, visits, epoch_start, until >= T)
+            if k >= 0:
+                break
+            if until >= T:
+                await self._finish([T] * self.agents)
+                return None
+            window *= 2.0
+            until = min(T, until + window)
+        tau, origin = float(times[order[k]]), int(agents[order[k]])
+        self.server_triggers[origin] += 1
+        before = float(np.nextafter(tau, -np.inf))  # later agents keep steps before tau only
+        await self.transport.broadcast(self.everyone[: origin + 1], msg.Pause(self.epoch, tau))
+        await self.transport.broadcast(self.everyone[origin + 1 :], msg.Pause(self.epoch, before))
+        await self._collect_counts()
+        return tau
 
     async def _scheduled_cut(self, start: float) -> float | None:
         """One epoch of the periodic baseline: a sync at the next multiple of ``period``."""

@@ -81,7 +81,8 @@ class Advance(Message, frozen=True):
 
 class Progress(Message, frozen=True):
     """Control: where an agent's tentative steps got to; ``trigger`` is the completion time
-    of its triggering step, if one triggered."""
+    of its triggering step, if one triggered. For a server-side trigger (mod-UCRL2) it
+    carries the completion ``times`` and ``pairs`` of the tentative steps."""
 
     KIND: ClassVar[str] = "progress"
     PROTOCOL: ClassVar[bool] = False
@@ -89,6 +90,8 @@ class Progress(Message, frozen=True):
     agent: int
     time: float
     trigger: float | None = None
+    times: list[float] | None = None
+    pairs: list[tuple[int, int]] | None = None
 
 
 class Finish(Message, frozen=True):

@@ -48,21 +48,24 @@ async def _run(mdp, algorithm, agents, horizon, seed, durations, latency, period
     )
     speeds = durations.speeds_for(agents)
     checkpoints = checkpoint_times(horizon, n_checkpoints)
-    transport = QueueTransport(agents)
+    interleaved = algorithm == "mod-ucrl2"
+    transport = QueueTransport(agents, protocol=not interleaved)
     clock = VirtualClock()
     actors = []
     for i in range(agents):
-        if algorithm == "periodic":
-            scale, share = 0.0, 1.0
+        if algorithm in ("periodic", "mod-ucrl2"):
+            scale, share = 0.0, 1.0  # no agent-side trigger
         elif speed_aware:
             scale, share = float(speeds.sum()), float(speeds[i])
         else:
             scale, share = float(agents), 1.0
         actors.append(AgentActor(i, env, seed, durations.kind_code, float(speeds[i]),
-                                 durations.sigma, scale, share, checkpoints, transport, clock))
+                                 durations.sigma, scale, share, checkpoints, transport, clock,
+                                 report_steps=interleaved))
     coordinator = Coordinator(
         mdp.n_states, mdp.n_actions, agents, float(horizon), transport, latency=latency,
         period=float(period) if algorithm == "periodic" else None,
+        interleaved=interleaved,
         max_evi_iterations=max_evi_iterations,
     )
     tasks = [asyncio.create_task(actor.run()) for actor in actors]
@@ -70,6 +73,12 @@ async def _run(mdp, algorithm, agents, horizon, seed, durations, latency, period
     await asyncio.gather(*tasks)
     reports = log.reports
     accounting = transport.accounting
+    triggers = [r.triggers for r in reports]
+    if interleaved:  # one modelled exchange per agent-step; the server triggers
+        exchanges = sum(r.steps for r in reports)
+        accounting.add_modelled("observation", exchanges)
+        accounting.add_modelled("action", exchanges)
+        triggers = coordinator.server_triggers
     return SimulationResult(
         algorithm=algorithm,
         engine="actors",
@@ -87,7 +96,7 @@ async def _run(mdp, algorithm, agents, horizon, seed, durations, latency, period
         sync_samples=np.array(log.samples, dtype=np.int64),
         policies=np.array(log.policies, dtype=np.int64),
         steps=np.array([r.steps for r in reports], dtype=np.int64),
-        triggers=np.array([r.triggers for r in reports], dtype=np.int64),
+        triggers=np.array(triggers, dtype=np.int64),
         evi_iterations=np.array(log.evi_iterations, dtype=np.int64),
         messages=dict(accounting.messages),
         bytes=dict(accounting.bytes),

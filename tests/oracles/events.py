@@ -35,7 +35,8 @@ class EventRun:
 
 
 def run(mdp, agents, horizon, seed, kind, speeds, sigma, checkpoints, gain, latency=0.0,
-        speed_aware=False, period=None) -> EventRun:
+        speed_aware=False, period=None, server_trigger=False) -> EventRun:
+    """``server_trigger``: mod-UCRL2 (the server's doubling rule after every agent-step)."""
     n_states, n_actions = mdp.n_states, mdp.n_actions
     counts = np.zeros((n_states, n_actions, n_states), dtype=np.int64)
     reward_sums = np.zeros((n_states, n_actions))
@@ -79,6 +80,17 @@ def run(mdp, agents, horizon, seed, kind, speeds, sigma, checkpoints, gain, late
             clock[i] = t
             state[i] = s2
             epoch_visits[i, s, a] += 1
+            if server_trigger:
+                heapq.heappush(heap, (next_time(i), i))
+                final = heap[0][0] > horizon
+                if epoch_visits[:, s, a].sum() >= max(1, start[s, a]) and not final:
+                    out.triggers[i] += 1
+                    policy = textbook_synchronize(counts, reward_sums, agents, total)
+                    out.sync_times.append(t)
+                    out.policies.append([int(x) for x in policy])
+                    start = counts.sum(axis=2)
+                    epoch_visits[:] = 0
+                continue
             if period is None:
                 # nu >= max(1, N) * share, cross-multiplied: share = v_i / sum(v) or 1 / M
                 scale, share = (sum(speeds), speeds[i]) if speed_aware else (agents, 1.0)
@@ -91,6 +103,8 @@ def run(mdp, agents, horizon, seed, kind, speeds, sigma, checkpoints, gain, late
                         limit = min(horizon, t + latency)
                     continue
             heapq.heappush(heap, (next_time(i), i))
+        if server_trigger:
+            break
         if period is not None:
             sync_time = limit
             if limit >= horizon:

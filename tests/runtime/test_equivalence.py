@@ -25,10 +25,11 @@ def assert_same_trajectory(ref, act):
 
 @pytest.mark.parametrize("agents", [1, 4, 16])
 @pytest.mark.parametrize("env", list(ENVIRONMENTS))
-def test_dist_ucrl_actors_equal_reference(env, agents):
+@pytest.mark.parametrize("algorithm", ["dist-ucrl", "mod-ucrl2"])
+def test_actors_equal_reference(algorithm, env, agents):
     mdp = ENVIRONMENTS[env]
     for seed in (0, 1):
-        kwargs = {"agents": agents, "horizon": 30_000, "seed": seed}
+        kwargs = {"algorithm": algorithm, "agents": agents, "horizon": 30_000, "seed": seed}
         ref = actorrl.simulate(mdp, engine="reference", **kwargs)
         act = actorrl.simulate(mdp, engine="actors", **kwargs)
         assert_same_trajectory(ref, act)

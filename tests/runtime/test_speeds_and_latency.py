@@ -49,14 +49,31 @@ def test_speed_aware_trigger_and_periodic_equal_the_oracle_at_mixed_speeds():
     mdp, speeds, horizon = garnet(4, 2, 2, seed=3), [1.0, 2.0, 0.5], 500.0
     checkpoints = checkpoint_times(horizon, 200)
     for extra, oracle_extra in [({"trigger": "speed-aware"}, {"speed_aware": True}),
-                                ({"algorithm": "periodic", "period": 40}, {"period": 40})]:
+                                ({"algorithm": "periodic", "period": 40}, {"period": 40}),
+                                ({"algorithm": "mod-ucrl2"}, {"server_trigger": True})]:
         res = actorrl.simulate(mdp, agents=3, horizon=horizon, seed=1, engine="actors",
                                speeds=speeds, latency=0.0, **extra)
         ref = events.run(mdp, 3, horizon, 1, 0, speeds, 0.0, checkpoints, res.optimal_gain,
                          **oracle_extra)
         np.testing.assert_array_equal(res.sync_times, ref.sync_times)
         np.testing.assert_array_equal(res.policies, ref.policies)
+        np.testing.assert_array_equal(res.triggers, ref.triggers)
         np.testing.assert_allclose(res.regret, ref.regret, rtol=0, atol=1e-9)
+        assert res.sync_rounds > 5
+
+
+def test_mod_ucrl2_equals_the_oracle_with_random_durations():
+    mdp, speeds, horizon = riverswim(6), [1.0, 1.0, 2.0], 400.0
+    model = actorrl.durations.exponential(speeds)
+    res = actorrl.simulate(mdp, algorithm="mod-ucrl2", agents=3, horizon=horizon, seed=8,
+                           engine="actors", speeds=model)
+    ref = events.run(mdp, 3, horizon, 8, model.kind_code, speeds, 0.0,
+                     checkpoint_times(horizon, 200), res.optimal_gain, server_trigger=True)
+    np.testing.assert_array_equal(res.sync_times, ref.sync_times)
+    np.testing.assert_array_equal(res.policies, ref.policies)
+    np.testing.assert_array_equal(res.triggers, ref.triggers)
+    np.testing.assert_allclose(res.regret, ref.regret, rtol=0, atol=1e-9)
+    assert res.messages == {"observation": int(res.steps.sum()), "action": int(res.steps.sum())}
 
 
 def test_step_counts_follow_the_speeds():

@@ -14,9 +14,15 @@ from actorrl.runtime.messages import Message, encode
 
 
 class Accounting:
-    """Messages and bytes by kind, protocol and control apart."""
+    """Messages and bytes by kind, protocol and control apart.
 
-    def __init__(self) -> None:
+    With ``protocol=False`` (mod-UCRL2, whose modelled protocol is one exchange per
+    agent-step that the runtime carries in batches) every message sent is control, and
+    the coordinator adds the modelled exchanges with :meth:`add_modelled`.
+    """
+
+    def __init__(self, protocol: bool = True) -> None:
+        self.protocol = protocol
         self.messages: Counter[str] = Counter()
         self.bytes: Counter[str] = Counter()
         self.control_messages: Counter[str] = Counter()
@@ -24,13 +30,17 @@ class Accounting:
         self._last: Message | None = None
         self._last_size = 0
 
+    def add_modelled(self, kind: str, count: int) -> None:
+        """Count ``count`` modelled protocol messages that travel inside batches."""
+        self.messages[kind] += count
+
     def record(self, message: Message, size: int | None = None, copies: int = 1) -> None:
         """Count one message, with its size for protocol messages.
 
         ``size`` defaults to the length of the message's encoding (a broadcast object is
         encoded once); control messages are only counted unless a size is given.
         """
-        if not message.PROTOCOL:
+        if not (message.PROTOCOL and self.protocol):
             self.control_messages[message.KIND] += copies
             if size is not None:
                 self.control_bytes[message.KIND] += size * copies
@@ -46,9 +56,9 @@ class Accounting:
 class Transport(ABC):
     """Point-to-point delivery between the coordinator and ``agents`` agents."""
 
-    def __init__(self, agents: int) -> None:
+    def __init__(self, agents: int, protocol: bool = True) -> None:
         self.agents = agents
-        self.accounting = Accounting()
+        self.accounting = Accounting(protocol)
 
     @abstractmethod
     async def to_coordinator(self, message: Message) -> None:

@@ -11,8 +11,8 @@ from actorrl.runtime.transport.mailbox import Mailbox
 class QueueTransport(Transport):
     """One mailbox per agent and one for the coordinator."""
 
-    def __init__(self, agents: int) -> None:
-        super().__init__(agents)
+    def __init__(self, agents: int, protocol: bool = True) -> None:
+        super().__init__(agents, protocol)
         self._coordinator: Mailbox[Message] = Mailbox()
         self._agents: list[Mailbox[Message]] = [Mailbox() for _ in range(agents)]
 
