@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+import json
 import re
 import shutil
 import subprocess
@@ -84,6 +85,42 @@ def test_run_writes_summary_and_figures(tmp_path: Path, tiny: Path) -> None:
     assert f"files to {out}: scenario.json, summary.csv" in result.stderr
 
 
+FLEET = """
+name = "fleet"
+[environment]
+kind = "riverswim"
+[run]
+algorithms = ["dist-ucrl", "mod-ucrl2"]
+agents = [3]
+seeds = 2
+horizon = 3000
+engine = "actors"
+latency = 1.5
+[run.speeds]
+model = "lognormal"
+values = [1.0, 0.5, 2.0]
+"""
+
+
+def test_run_an_actors_scenario_with_speeds_and_latency(tmp_path: Path) -> None:
+    path = tmp_path / "fleet.toml"
+    path.write_text(FLEET)
+    out = tmp_path / "out"
+    result = runner.invoke(app, ["run", str(path), "--out", str(out), "--jobs", "1"])
+    assert result.exit_code == 0, result.output
+    assert {p.name for p in out.iterdir()} == OUTPUTS
+    rows = summary_rows(out)
+    assert [(r["algorithm"], r["agents"], r["engine"], r["seeds"]) for r in rows] == [
+        ("dist-ucrl", "3", "actors", "2"),
+        ("mod-ucrl2", "3", "actors", "2"),
+    ]
+    assert all(r["regret_ci95"] and float(r["horizon"]) == 3000.0 for r in rows)
+    assert result.stdout.count("dist-ucrl") == 1 and "±" in result.stdout
+    saved = json.loads((out / "scenario.json").read_text())["run"]
+    assert saved["speeds"] == {"model": "lognormal", "sigma": 0.5, "values": [1.0, 0.5, 2.0]}
+    assert (saved["engine"], saved["latency"], saved["trigger"]) == ("actors", 1.5, "paper")
+
+
 def test_flags_override_the_file(tmp_path: Path) -> None:
     out = tmp_path / "rs6"
     args = ["run", str(RIVERSWIM6), "--out", str(out), "--seeds", "2", "--horizon", "2000"]
@@ -125,6 +162,19 @@ def test_bad_flags_exit_2_and_write_nothing(
         (TINY.replace("horizon = 1000", "horizon = -5"), r"run\.horizon: must be a number >= 1"),
         (TINY + "foo = 1\n", r"run\.foo: unknown key"),
         (TINY.replace("[run]", "[run"), r"invalid TOML: .*line 5"),
+        (TINY + "latency = 2\n", r'run\.latency: engine \'reference\' .*set engine = "actors"'),
+        (
+            TINY.replace("agents = [1, 2]", "agents = [2]") + "speeds = [1, 2]\n",
+            r'run\.speeds\[1\]: engine \'reference\' .*set engine = "actors"',
+        ),
+        (
+            TINY + 'engine = "actors"\nspeeds = [1, 2]\n',
+            r"run\.agents\[0\]: 1 agents, but run\.speeds lists 2 speeds",
+        ),
+        (
+            TINY + 'engine = "actors"\ntrigger = "speed-aware"\n',
+            r"run\.trigger: trigger 'speed-aware' is a variant of 'dist-ucrl'",
+        ),
     ],
 )
 def test_bad_scenario_exits_2_with_one_line(tmp_path: Path, text: str, message: str) -> None:

@@ -14,12 +14,26 @@ A scenario names one environment and the axes of a sweep (algorithms x agents x 
     agents = [1, 4, 16]    # default [1]
     seeds = 5              # seeds 0..4, or an explicit list such as [3, 7]; default 1
     horizon = 100000       # simulated time T
-    engine = "reference"   # default "reference"
+    engine = "reference"   # "reference" (default) | "actors" (asyncio actor runtime)
     period = 1000          # steps between syncs; required by (and only used by) "periodic"
     checkpoints = 200      # regret is recorded at this many evenly spaced times (optional)
 
     [output]
     dir = "results/riverswim6"   # default results/<name>
+
+The actors engine also takes heterogeneous speeds, a broadcast latency and a trigger::
+
+    [run]
+    engine = "actors"
+    agents = [3]           # with per-agent speeds, every count must equal their number
+    latency = 0.5          # simulated time; default 0 (the instant pause)
+    trigger = "paper"      # "paper" (default) | "speed-aware" (dist-ucrl only)
+    speeds = [1.0, 2.0, 0.5]   # constant speeds; or a [run.speeds] table instead:
+
+    [run.speeds]
+    model = "lognormal"    # constant | exponential | lognormal (mean step duration 1/v)
+    sigma = 0.5            # lognormal only, default 0.5
+    values = [1.0, 2.0, 0.5]   # per-agent speeds; default all 1
 
 Every problem is reported as a :class:`ScenarioError` naming the file, the key path
 (``run.agents[1]``), what is wrong and, where it helps, the allowed values. Loading a
@@ -37,10 +51,15 @@ from typing import Any
 
 import msgspec
 
-from actorrl.simulate import ALGORITHMS, ENGINES
+from actorrl.runtime import durations
+from actorrl.simulate import ALGORITHMS, ENGINES, TRIGGERS
 
 ENVIRONMENTS: tuple[str, ...] = ("riverswim", "gridworld", "garnet")
 SINGLE_AGENT: frozenset[str] = frozenset({"ucrl2"})
+SPEED_MODELS: tuple[str, ...] = tuple(durations.KINDS)
+LOCKSTEP_ENGINES: frozenset[str] = frozenset({"reference"})
+SPEED_AWARE_ALGORITHMS: frozenset[str] = frozenset({"dist-ucrl"})
+DEFAULT_SIGMA: float = inspect.signature(durations.lognormal).parameters["sigma"].default
 
 
 class ScenarioError(ValueError):
@@ -76,6 +95,30 @@ class EnvironmentSpec(msgspec.Struct, frozen=True):
         return f"{self.kind}({args})"
 
 
+class SpeedsTable(msgspec.Struct, frozen=True, forbid_unknown_fields=True, kw_only=True):
+    """The ``[run.speeds]`` table: a step-duration model of :mod:`actorrl.durations`.
+
+    ``model`` is required (it is optional here only so that its absence is reported with
+    the allowed values); ``sigma`` is lognormal's (filled in with its default at load
+    time); ``values`` are the per-agent speeds (``None``: every agent has speed 1).
+    """
+
+    model: str | None = None
+    sigma: float | None = None
+    values: tuple[float, ...] | None = None
+
+    def duration_model(self) -> durations.DurationModel:
+        """The ``actorrl.durations`` model this table describes."""
+        if self.model == "lognormal":
+            sigma = DEFAULT_SIGMA if self.sigma is None else self.sigma
+            return durations.lognormal(sigma, self.values)
+        if self.model == "exponential":
+            return durations.exponential(self.values)
+        if self.model == "constant":
+            return durations.constant(self.values)
+        raise ValueError(f"unknown speed model {self.model!r}; allowed: {', '.join(SPEED_MODELS)}")
+
+
 class RunConfig(msgspec.Struct, frozen=True, forbid_unknown_fields=True, kw_only=True):
     """The ``[run]`` table: the axes of the sweep and the settings shared by every run."""
 
@@ -84,6 +127,9 @@ class RunConfig(msgspec.Struct, frozen=True, forbid_unknown_fields=True, kw_only
     agents: tuple[int, ...] = (1,)
     seeds: int | tuple[int, ...] = 1
     engine: str = "reference"
+    speeds: tuple[float, ...] | SpeedsTable | None = None
+    latency: float = 0.0
+    trigger: str = "paper"
     period: int | None = None
     checkpoints: int | None = None
 
@@ -93,6 +139,19 @@ class RunConfig(msgspec.Struct, frozen=True, forbid_unknown_fields=True, kw_only
         if isinstance(self.seeds, int):
             return tuple(range(self.seeds))
         return self.seeds
+
+    @property
+    def speed_values(self) -> tuple[float, ...] | None:
+        """The per-agent speeds given (a list or the table's ``values``), else ``None``."""
+        if isinstance(self.speeds, SpeedsTable):
+            return self.speeds.values
+        return self.speeds
+
+    def speeds_argument(self) -> tuple[float, ...] | durations.DurationModel | None:
+        """``actorrl.simulate``'s ``speeds`` argument: ``None``, a tuple or a duration model."""
+        if isinstance(self.speeds, SpeedsTable):
+            return self.speeds.duration_model()
+        return self.speeds
 
 
 class OutputConfig(msgspec.Struct, frozen=True, forbid_unknown_fields=True, kw_only=True):
@@ -114,6 +173,7 @@ class _ScenarioFile(msgspec.Struct, forbid_unknown_fields=True, kw_only=True):
 _TABLES: dict[str, type[msgspec.Struct]] = {
     "": _ScenarioFile,
     "run": RunConfig,
+    "run.speeds": SpeedsTable,
     "output": OutputConfig,
 }
 
@@ -181,6 +241,7 @@ def loads(text: str, *, source: str = "<scenario>", default_name: str = "scenari
     environment = _check_environment(raw.environment, source)
     run = msgspec.structs.replace(raw.run, horizon=_as_number(raw.run.horizon))
     _check_run(run, source)
+    run = _fill_defaults(run)
     out_dir = raw.output.dir if raw.output.dir is not None else f"results/{name}"
     if not out_dir.strip():
         raise ScenarioError(source, "output.dir", "must not be empty")
@@ -302,6 +363,19 @@ def _check_run(run: RunConfig, source: str) -> None:
         raise ScenarioError(
             source, "run.engine", f"unknown engine {run.engine!r}; allowed: {', '.join(ENGINES)}"
         )
+    _check_speeds(run.speeds, source)
+    if not (math.isfinite(run.latency) and run.latency >= 0):
+        raise ScenarioError(
+            source,
+            "run.latency",
+            f"must be a finite number >= 0 (simulated time), got {run.latency}",
+        )
+    if run.trigger not in TRIGGERS:
+        raise ScenarioError(
+            source,
+            "run.trigger",
+            f"unknown trigger {run.trigger!r}; allowed: {', '.join(TRIGGERS)}",
+        )
     if run.period is not None and run.period < 1:
         raise ScenarioError(source, "run.period", f"must be >= 1 (steps), got {run.period}")
     if run.checkpoints is not None and run.checkpoints < 2:
@@ -317,6 +391,121 @@ def _check_run(run: RunConfig, source: str) -> None:
                     f"algorithm {algorithm!r} runs exactly 1 agent, got {m}; "
                     "use 'mod-ucrl2' or 'dist-ucrl' for several agents",
                 )
+    if run.trigger == "speed-aware":
+        for i, algorithm in enumerate(run.algorithms):
+            if algorithm not in SPEED_AWARE_ALGORITHMS:
+                raise ScenarioError(
+                    source,
+                    "run.trigger",
+                    f"trigger 'speed-aware' is a variant of "
+                    f"{', '.join(map(repr, sorted(SPEED_AWARE_ALGORITHMS)))}, but "
+                    f'run.algorithms[{i}] is {algorithm!r}; use trigger = "paper" '
+                    "or drop that algorithm",
+                )
+    if run.engine in LOCKSTEP_ENGINES:
+        _check_lockstep(run, source)
+    _check_speed_count(run, source)
+
+
+def _check_speeds(speeds: tuple[float, ...] | SpeedsTable | None, source: str) -> None:
+    """Per-agent speeds are positive; a ``[run.speeds]`` table names a known model."""
+    if speeds is None:
+        return
+    if not isinstance(speeds, SpeedsTable):
+        _check_speed_list(speeds, "run.speeds", source)
+        return
+    models = ", ".join(SPEED_MODELS)
+    if speeds.model is None:
+        raise ScenarioError(source, "run.speeds.model", f"missing required key; allowed: {models}")
+    if speeds.model not in SPEED_MODELS:
+        raise ScenarioError(
+            source, "run.speeds.model", f"unknown model {speeds.model!r}; allowed: {models}"
+        )
+    if speeds.sigma is not None:
+        if speeds.model != "lognormal":
+            raise ScenarioError(
+                source,
+                "run.speeds.sigma",
+                f"only used by model 'lognormal', not {speeds.model!r}; remove it",
+            )
+        if not (math.isfinite(speeds.sigma) and speeds.sigma > 0):
+            raise ScenarioError(
+                source,
+                "run.speeds.sigma",
+                f"must be a finite number > 0 (log-standard-deviation), got {speeds.sigma}",
+            )
+    if speeds.values is not None:
+        _check_speed_list(speeds.values, "run.speeds.values", source)
+
+
+def _check_speed_list(values: Sequence[float], path: str, source: str) -> None:
+    if not values:
+        raise ScenarioError(source, path, "must not be empty: give one speed per agent")
+    for i, value in enumerate(values):
+        if not (math.isfinite(value) and value > 0):
+            raise ScenarioError(
+                source, f"{path}[{i}]", f"must be a finite number > 0 (a speed), got {value}"
+            )
+
+
+def _check_lockstep(run: RunConfig, source: str) -> None:
+    """The reference engine: unit constant speeds, the instant pause, the paper's trigger."""
+    use_actors = 'set engine = "actors" (the asyncio actor runtime)'
+    engine = f"engine {run.engine!r}"
+    if isinstance(run.speeds, SpeedsTable) and run.speeds.model != "constant":
+        raise ScenarioError(
+            source,
+            "run.speeds.model",
+            f"{engine} steps every agent at constant speed 1, got model "
+            f"{run.speeds.model!r}; {use_actors} for random step durations",
+        )
+    path = "run.speeds.values" if isinstance(run.speeds, SpeedsTable) else "run.speeds"
+    for i, value in enumerate(run.speed_values or ()):
+        if value != 1:
+            raise ScenarioError(
+                source,
+                f"{path}[{i}]",
+                f"{engine} steps every agent at speed 1, got {value}; "
+                f"{use_actors} for other speeds",
+            )
+    if run.latency != 0:
+        raise ScenarioError(
+            source,
+            "run.latency",
+            f"{engine} models the instant pause (latency 0), got {run.latency}; "
+            f"{use_actors} for a broadcast latency",
+        )
+    if run.trigger != "paper":
+        raise ScenarioError(
+            source,
+            "run.trigger",
+            f"{engine} runs the paper's trigger only, got {run.trigger!r}; {use_actors}",
+        )
+
+
+def _check_speed_count(run: RunConfig, source: str) -> None:
+    """Per-agent speeds fix the number of agents: every ``run.agents`` entry must match."""
+    values = run.speed_values
+    if values is None:
+        return
+    path = "run.speeds.values" if isinstance(run.speeds, SpeedsTable) else "run.speeds"
+    for i, m in enumerate(run.agents):
+        if m != len(values):
+            raise ScenarioError(
+                source,
+                f"run.agents[{i}]",
+                f"{m} agents, but {path} lists {len(values)} speeds (one per agent); "
+                f"every agent count must be {len(values)}, or drop {path} (all speeds 1)",
+            )
+
+
+def _fill_defaults(run: RunConfig) -> RunConfig:
+    """The resolved ``[run]``: lognormal's default ``sigma`` written out."""
+    speeds = run.speeds
+    if isinstance(speeds, SpeedsTable) and speeds.model == "lognormal" and speeds.sigma is None:
+        speeds = msgspec.structs.replace(speeds, sigma=DEFAULT_SIGMA)
+        return msgspec.structs.replace(run, speeds=speeds)
+    return run
 
 
 def _check_choices(

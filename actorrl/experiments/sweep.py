@@ -15,6 +15,7 @@ import msgspec
 from actorrl.experiments import plots, summary
 from actorrl.experiments.scenario import EnvironmentSpec, Scenario
 from actorrl.result import SimulationResult
+from actorrl.runtime.durations import DurationModel
 from actorrl.simulate import simulate
 
 OnDone = Callable[["RunSpec", SimulationResult], None]
@@ -22,7 +23,12 @@ OnDone = Callable[["RunSpec", SimulationResult], None]
 
 @dataclass(frozen=True)
 class RunSpec:
-    """One simulation of a sweep: everything :func:`actorrl.simulate` needs."""
+    """One simulation of a sweep: everything :func:`actorrl.simulate` needs.
+
+    Plain, picklable data (runs are sent to worker processes): ``speeds`` is
+    ``simulate``'s argument itself, ``None``, a tuple of per-agent speeds or a
+    :class:`~actorrl.runtime.durations.DurationModel` (a frozen dataclass).
+    """
 
     environment: EnvironmentSpec
     algorithm: str
@@ -32,6 +38,9 @@ class RunSpec:
     engine: str = "reference"
     period: int | None = None
     checkpoints: int | None = None
+    speeds: tuple[float, ...] | DurationModel | None = None
+    latency: float = 0.0
+    trigger: str = "paper"
 
     def simulate_kwargs(self) -> dict[str, Any]:
         """Keyword arguments of ``actorrl.simulate`` (besides the MDP)."""
@@ -46,6 +55,12 @@ class RunSpec:
             kwargs["period"] = self.period
         if self.checkpoints is not None:
             kwargs["checkpoints"] = self.checkpoints
+        if self.speeds is not None:
+            kwargs["speeds"] = self.speeds
+        if self.latency != 0:
+            kwargs["latency"] = self.latency
+        if self.trigger != "paper":
+            kwargs["trigger"] = self.trigger
         return kwargs
 
     def label(self) -> str:
@@ -55,7 +70,9 @@ class RunSpec:
     @property
     def cost(self) -> float:
         """Relative amount of work (agent-steps), used to start long runs first."""
-        return float(self.agents) * float(self.horizon)
+        speeds = self.speeds.speeds if isinstance(self.speeds, DurationModel) else self.speeds
+        total_speed = float(sum(speeds)) if speeds is not None else float(self.agents)
+        return total_speed * float(self.horizon)
 
 
 class RunError(RuntimeError):
@@ -70,6 +87,7 @@ class RunError(RuntimeError):
 def expand(scenario: Scenario) -> list[RunSpec]:
     """All runs of a scenario: algorithms x agents x seeds, in that nesting order."""
     run = scenario.run
+    speeds = run.speeds_argument()
     return [
         RunSpec(
             environment=scenario.environment,
@@ -80,6 +98,9 @@ def expand(scenario: Scenario) -> list[RunSpec]:
             engine=run.engine,
             period=run.period,
             checkpoints=run.checkpoints,
+            speeds=speeds,
+            latency=run.latency,
+            trigger=run.trigger,
         )
         for algorithm in run.algorithms
         for agents in run.agents

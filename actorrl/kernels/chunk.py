@@ -1,15 +1,18 @@
-"""Compiled chunks of one agent's steps, and committing them, for the actor runtime.
+"""Compiled chunks of one agent's steps, and cutting them back, for the actor runtime.
 
-An agent runs *tentative* steps into a buffer (optimistic run-ahead): until a simulated
-time, or right after a triggering step, or until the buffer is full. The coordinator then
-decides the cut, and :func:`commit` applies the buffered steps up to it to the agent's
-sample counts and regret records; the rest are discarded, to be re-drawn identically
-later (the draws are counter-based).
+An agent runs *tentative* steps (optimistic run-ahead): until a simulated time, or right
+after a triggering step, or until its undo buffer is full. Each step goes straight into
+the agent's sample counts and regret records, as in the reference engine; the buffer
+keeps only each step's start state and completion time. When the coordinator decides the
+cut, :func:`cut_back` undoes the steps after it (re-drawing their outcomes, which are
+pure functions of ``(seed, agent, step)``), so that they are re-drawn identically later.
 
 Mutable scalars travel in two small arrays (few arguments keep numba's dispatch cheap):
 ``ints = [state, step, agent, seed, duration_kind, n_buffered]`` and
-``floats = [time, speed, sigma]`` — ``state``/``step``/``time`` are those after the last
-buffered step. Buffer rows are ``(s, a, s_next)`` and ``(reward, completion_time)``.
+``floats = [time, speed, sigma, buffer_start_time]`` — ``state``/``step``/``time`` are
+those after the last step taken. ``progress = [next checkpoint, steps, realized reward,
+expected reward]``; checkpoint ``c`` is recorded when the first step completing after it
+is taken (or by :func:`finish_checkpoints`).
 """
 
 from __future__ import annotations
@@ -20,14 +23,14 @@ import numpy as np
 from actorrl.kernels.step import draw_step, step_duration
 
 STATE, STEP, AGENT, SEED, KIND, BUFFERED = range(6)
-TIME, SPEED, SIGMA = range(3)
+TIME, SPEED, SIGMA, BUFFER_START = range(4)
 
 REACHED = 0
 """No further step completes by the requested time (or the horizon)."""
 TRIGGERED = 1
-"""The last buffered step triggered a sync request."""
+"""The last step triggered a sync request."""
 FULL = 2
-"""The buffer is full: grow it and call again."""
+"""The undo buffer is full: grow it and call again."""
 
 
 @nb.njit(cache=True)
@@ -43,10 +46,17 @@ def run_chunk(
     ints: np.ndarray,
     floats: np.ndarray,
     until: float,
-    steps_buffer: np.ndarray,
-    values_buffer: np.ndarray,
+    states_buffer: np.ndarray,
+    times_buffer: np.ndarray,
+    transitions: np.ndarray,
+    reward_sums: np.ndarray,
+    gain: float,
+    checkpoints: np.ndarray,
+    progress: np.ndarray,
+    regret: np.ndarray,
+    pseudo_regret: np.ndarray,
 ) -> int:
-    """Run tentative steps completing at times ``<= until``; returns the stop reason.
+    """Take tentative steps completing at times ``<= until``; returns the stop reason.
 
     A step triggers when ``epoch_visits[s, a] * trigger_scale >= max(1, N_k(s, a)) *
     trigger_share`` for the pair it visited (dist-UCRL: scale ``M``, share 1; a scale of
@@ -61,7 +71,12 @@ def run_chunk(
     t = floats[TIME]
     speed = floats[SPEED]
     sigma = floats[SIGMA]
-    capacity = steps_buffer.shape[0]
+    c = int(progress[0])
+    steps = progress[1]
+    realized = progress[2]
+    expected = progress[3]
+    n_check = checkpoints.shape[0]
+    capacity = states_buffer.shape[0]
     status = REACHED
     while True:
         if k == capacity:
@@ -70,16 +85,22 @@ def run_chunk(
         completion = t + step_duration(kind, speed, sigma, seed, agent, n + 1)
         if completion > until:
             break
+        while c < n_check and checkpoints[c] < completion:
+            regret[c] = gain * steps - realized
+            pseudo_regret[c] = gain * steps - expected
+            c += 1
         n += 1
         t = completion
         a = policy[s]
         s_next, r = draw_step(cdf, mean_rewards, bernoulli, seed, agent, n, s, a)
-        steps_buffer[k, 0] = s
-        steps_buffer[k, 1] = a
-        steps_buffer[k, 2] = s_next
-        values_buffer[k, 0] = r
-        values_buffer[k, 1] = t
+        states_buffer[k] = s
+        times_buffer[k] = t
         k += 1
+        transitions[s, a, s_next] += 1
+        reward_sums[s, a] += r
+        steps += 1.0
+        realized += r
+        expected += mean_rewards[s, a]
         epoch_visits[s, a] += 1
         triggers = trigger_scale > 0.0 and (
             epoch_visits[s, a] * trigger_scale >= max(1, epoch_start[s, a]) * trigger_share
@@ -92,72 +113,63 @@ def run_chunk(
     ints[STEP] = n
     ints[BUFFERED] = k
     floats[TIME] = t
-    return status
-
-
-@nb.njit(cache=True)
-def commit(
-    steps_buffer: np.ndarray,
-    values_buffer: np.ndarray,
-    until: float,
-    ints: np.ndarray,
-    floats: np.ndarray,
-    committed_ints: np.ndarray,
-    committed_floats: np.ndarray,
-    mean_rewards: np.ndarray,
-    gain: float,
-    transitions: np.ndarray,
-    reward_sums: np.ndarray,
-    checkpoints: np.ndarray,
-    progress: np.ndarray,
-    regret: np.ndarray,
-    pseudo_regret: np.ndarray,
-) -> int:
-    """Keep the buffered steps completed by ``until``, drop the rest; returns how many kept.
-
-    The kept steps go into the counts and regret records and advance the committed
-    position; the tentative position is reset to it and the buffer emptied.
-    ``progress = [next checkpoint index, steps, realized reward, expected reward]``; a
-    checkpoint is recorded once a later step arrives (or by :func:`finish_checkpoints`).
-    """
-    buffered = ints[BUFFERED]
-    n_keep = np.searchsorted(values_buffer[:buffered, 1], until, side="right")
-    if n_keep > 0:
-        committed_ints[STATE] = steps_buffer[n_keep - 1, 2]
-        committed_ints[STEP] += n_keep
-        committed_floats[TIME] = values_buffer[n_keep - 1, 1]
-    ints[:] = committed_ints
-    floats[:] = committed_floats
-    c = int(progress[0])
-    steps = progress[1]
-    realized = progress[2]
-    expected = progress[3]
-    n_check = checkpoints.shape[0]
-    for k in range(n_keep):
-        completion = values_buffer[k, 1]
-        while c < n_check and checkpoints[c] < completion:
-            regret[c] = gain * steps - realized
-            pseudo_regret[c] = gain * steps - expected
-            c += 1
-        s = steps_buffer[k, 0]
-        a = steps_buffer[k, 1]
-        transitions[s, a, steps_buffer[k, 2]] += 1
-        r = values_buffer[k, 0]
-        reward_sums[s, a] += r
-        steps += 1.0
-        realized += r
-        expected += mean_rewards[s, a]
     progress[0] = c
     progress[1] = steps
     progress[2] = realized
     progress[3] = expected
-    return n_keep
+    return status
+
+
+@nb.njit(cache=True)
+def cut_back(
+    cdf: np.ndarray,
+    mean_rewards: np.ndarray,
+    bernoulli: bool,
+    policy: np.ndarray,
+    ints: np.ndarray,
+    floats: np.ndarray,
+    until: float,
+    states_buffer: np.ndarray,
+    times_buffer: np.ndarray,
+    transitions: np.ndarray,
+    reward_sums: np.ndarray,
+    checkpoints: np.ndarray,
+    progress: np.ndarray,
+) -> int:
+    """Keep the buffered steps completed by ``until``, undo the rest, empty the buffer.
+
+    Returns how many buffered steps were kept; the position becomes the cut's.
+    """
+    buffered = ints[BUFFERED]
+    keep = np.searchsorted(times_buffer[:buffered], until, side="right")
+    if keep < buffered:
+        agent = ints[AGENT]
+        seed = ints[SEED]
+        first = ints[STEP] - buffered + 1  # the step number of buffered row 0
+        for k in range(keep, buffered):
+            s = states_buffer[k]
+            a = policy[s]
+            s_next, r = draw_step(cdf, mean_rewards, bernoulli, seed, agent, first + k, s, a)
+            transitions[s, a, s_next] -= 1
+            reward_sums[s, a] -= r
+            progress[1] -= 1.0
+            progress[2] -= r
+            progress[3] -= mean_rewards[s, a]
+        ints[STATE] = states_buffer[keep]
+        ints[STEP] = first - 1 + keep
+        floats[TIME] = times_buffer[keep - 1] if keep > 0 else floats[BUFFER_START]
+        # checkpoints recorded by undone steps are recorded again when re-run
+        progress[0] = np.searchsorted(checkpoints, floats[TIME], side="left")
+    ints[BUFFERED] = 0
+    floats[BUFFER_START] = floats[TIME]
+    return keep
 
 
 @nb.njit(cache=True)
 def take_sparse(transitions: np.ndarray, reward_sums: np.ndarray):
-    """Sparse ``[s, a, s_next, count]`` rows, visited ``[s, a]`` pairs and their reward
-    sums of the counts so far, which are then reset to zero (an agent's upload)."""
+    """Sparse ``[s, a, s_next, count]`` rows, visited ``[s, a]`` pairs, their reward sums
+    and the number of samples of the counts so far, which are then reset to zero (an
+    agent's upload)."""
     n_states, n_actions, _ = transitions.shape
     n_rows = 0
     n_pairs = 0
@@ -174,12 +186,14 @@ def take_sparse(transitions: np.ndarray, reward_sums: np.ndarray):
     sums = np.empty(n_pairs)
     i = 0
     j = 0
+    total = 0
     for s in range(n_states):
         for a in range(n_actions):
             visited = False
             for s2 in range(n_states):
                 count = transitions[s, a, s2]
                 if count:
+                    total += count
                     rows[i, 0] = s
                     rows[i, 1] = a
                     rows[i, 2] = s2
@@ -193,7 +207,7 @@ def take_sparse(transitions: np.ndarray, reward_sums: np.ndarray):
                 sums[j] = reward_sums[s, a]
                 j += 1
             reward_sums[s, a] = 0.0
-    return rows, pairs, sums
+    return rows, pairs, sums, total
 
 
 @nb.njit(cache=True)

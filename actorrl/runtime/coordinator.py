@@ -85,7 +85,7 @@ class Coordinator:
         """One dist-UCRL epoch from ``start``; returns its sync time, or None at the end."""
         T = self.horizon
         triggers: dict[int, float] = {}
-        window = max(length, 1e-9)
+        window = max(2.0 * length, 1e-9)
         until = min(T, start + window)
         active = list(range(self.agents))
         while True:
@@ -122,7 +122,7 @@ class Coordinator:
         T = self.horizon
         visits = np.zeros_like(self.reward_sums, dtype=np.int64)
         epoch_start = self.transitions.sum(axis=2)
-        window = max(length, 1e-9)
+        window = max(2.0 * length, 1e-9)
         until = min(T, start + window)
         while True:
             await self.transport.broadcast(self.everyone, msg.Advance(self.epoch, until))

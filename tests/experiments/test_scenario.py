@@ -2,12 +2,15 @@
 
 from __future__ import annotations
 
+import json
 import re
 from pathlib import Path
 
 import pytest
 
+from actorrl import durations
 from actorrl.experiments import Scenario, ScenarioError, load, loads
+from actorrl.experiments.scenario import SpeedsTable
 
 REPO = Path(__file__).resolve().parents[2]
 
@@ -94,6 +97,60 @@ def test_overrides_are_validated() -> None:
         loads(BASE).with_overrides(horizon=0.5)
 
 
+ACTORS = BASE.replace("agents = [1, 4]", "agents = [3]") + 'engine = "actors"\n'
+
+
+def test_run_defaults_for_speeds_latency_and_trigger() -> None:
+    run = loads(BASE).run
+    assert (run.speeds, run.latency, run.trigger) == (None, 0.0, "paper")
+    assert run.speed_values is None and run.speeds_argument() is None
+
+
+def test_actors_engine_with_a_speed_list_latency_and_trigger() -> None:
+    text = ACTORS.replace('"dist-ucrl", "mod-ucrl2"', '"dist-ucrl"')
+    run = loads(text + 'speeds = [1, 2.5, 0.5]\nlatency = 2\ntrigger = "speed-aware"\n').run
+    assert run.engine == "actors"
+    assert run.speeds == (1.0, 2.5, 0.5) and run.speed_values == (1.0, 2.5, 0.5)
+    assert run.speeds_argument() == (1.0, 2.5, 0.5)
+    assert run.latency == 2.0 and isinstance(run.latency, float)
+    assert run.trigger == "speed-aware"
+
+
+@pytest.mark.parametrize(
+    ("table", "model"),
+    [
+        ('model = "lognormal"\n', durations.lognormal(0.5)),
+        (
+            'model = "lognormal"\nsigma = 0.25\nvalues = [1, 2, 4]\n',
+            durations.lognormal(0.25, [1, 2, 4]),
+        ),
+        ('model = "exponential"\n', durations.exponential()),
+        ('model = "exponential"\nvalues = [1, 2, 4]\n', durations.exponential([1, 2, 4])),
+        ('model = "constant"\nvalues = [1, 2, 4]\n', durations.constant([1, 2, 4])),
+    ],
+)
+def test_speed_table_maps_to_a_duration_model(table: str, model: durations.DurationModel) -> None:
+    run = loads(ACTORS + "[run.speeds]\n" + table).run
+    assert isinstance(run.speeds, SpeedsTable)
+    assert run.speeds_argument() == model
+    assert run.speed_values == model.speeds
+
+
+def test_lognormal_sigma_default_is_filled_in_and_saved() -> None:
+    s = loads(ACTORS + 'latency = 0.5\n[run.speeds]\nmodel = "lognormal"\nvalues = [1, 2, 3]\n')
+    assert s.run.speeds == SpeedsTable(model="lognormal", sigma=0.5, values=(1.0, 2.0, 3.0))
+    data = json.loads(json.dumps(s.to_dict()["run"]))  # as in scenario.json
+    assert data["engine"] == "actors"
+    assert data["speeds"] == {"model": "lognormal", "sigma": 0.5, "values": [1.0, 2.0, 3.0]}
+    assert (data["latency"], data["trigger"]) == (0.5, "paper")
+    assert s.with_overrides(seeds=3).run.speeds == s.run.speeds
+
+
+def test_reference_engine_accepts_unit_speeds() -> None:
+    assert loads(BASE.replace("agents = [1, 4]", "agents = [2]") + "speeds = [1, 1]\n")
+    assert loads(BASE + '[run.speeds]\nmodel = "constant"\n').run.speeds_argument().is_lockstep
+
+
 def test_to_dict_round_trips() -> None:
     s = loads(BASE, source="s.toml")
     data = s.to_dict()
@@ -143,7 +200,133 @@ def test_to_dict_round_trips() -> None:
         (BASE.replace("seeds = 2", "seeds = true"), r"run\.seeds: expected int or array, got bool"),
         (BASE.replace("seeds = 2", "seeds = 1.5"), r"run\.seeds: expected int or array, got float"),
         (BASE.replace('"dist-ucrl", "mod-ucrl2"', ""), r"run\.algorithms: must not be empty"),
-        (BASE + 'engine = "warp"\n', r"run\.engine: unknown engine 'warp'; allowed: reference"),
+        (
+            BASE + 'engine = "warp"\n',
+            r"run\.engine: unknown engine 'warp'; allowed: reference, actors$",
+        ),
+        # -- engine, speeds, latency and trigger
+        (
+            BASE.replace("agents = [1, 4]", "agents = [2]") + "speeds = [1, 2]\n",
+            r"^s\.toml: run\.speeds\[1\]: engine 'reference' steps every agent at speed 1, "
+            r'got 2\.0; set engine = "actors"',
+        ),
+        (
+            BASE + '[run.speeds]\nmodel = "lognormal"\n',
+            r"^s\.toml: run\.speeds\.model: engine 'reference' steps every agent at constant "
+            r"speed 1, got model 'lognormal'; set engine = \"actors\"",
+        ),
+        (
+            BASE + '[run.speeds]\nmodel = "exponential"\n',
+            r"run\.speeds\.model: engine 'reference' .*'exponential'; set engine = \"actors\"",
+        ),
+        (
+            BASE.replace("agents = [1, 4]", "agents = [2]")
+            + '[run.speeds]\nmodel = "constant"\nvalues = [1, 3]\n',
+            r"run\.speeds\.values\[1\]: engine 'reference' steps every agent at speed 1, got 3\.0; "
+            r'set engine = "actors"',
+        ),
+        (
+            BASE + "latency = 0.5\n",
+            r"^s\.toml: run\.latency: engine 'reference' models the instant pause \(latency 0\), "
+            r'got 0\.5; set engine = "actors"',
+        ),
+        (
+            BASE.replace('"dist-ucrl", "mod-ucrl2"', '"dist-ucrl"') + 'trigger = "speed-aware"\n',
+            r"^s\.toml: run\.trigger: engine 'reference' runs the paper's trigger only, "
+            r"got 'speed-aware'; set engine = \"actors\"",
+        ),
+        (
+            ACTORS + 'trigger = "speed-aware"\n',
+            r"^s\.toml: run\.trigger: trigger 'speed-aware' is a variant of 'dist-ucrl', "
+            r"but run\.algorithms\[1\] is 'mod-ucrl2'; use trigger = \"paper\"",
+        ),
+        (
+            ACTORS + 'trigger = "fast"\n',
+            r"^s\.toml: run\.trigger: unknown trigger 'fast'; allowed: paper, speed-aware$",
+        ),
+        (ACTORS + "trigger = 1\n", r"^s\.toml: run\.trigger: expected string, got int$"),
+        (
+            ACTORS + "latency = -1\n",
+            r"^s\.toml: run\.latency: must be a finite number >= 0 \(simulated time\), got -1",
+        ),
+        (ACTORS + "latency = inf\n", r"run\.latency: must be a finite number >= 0 .*got inf"),
+        (ACTORS + "latency = nan\n", r"run\.latency: must be a finite number >= 0 .*got nan"),
+        (ACTORS + 'latency = "1"\n', r"^s\.toml: run\.latency: expected float, got string$"),
+        (
+            ACTORS + "speeds = [1, 0, 2]\n",
+            r"^s\.toml: run\.speeds\[1\]: must be a finite number > 0 \(a speed\), got 0\.0$",
+        ),
+        (ACTORS + "speeds = [1, 2, -3]\n", r"run\.speeds\[2\]: must be a finite number > 0"),
+        (ACTORS + "speeds = [1, 2, inf]\n", r"run\.speeds\[2\]: must be a finite .*got inf"),
+        (ACTORS + "speeds = []\n", r"^s\.toml: run\.speeds: must not be empty"),
+        (
+            ACTORS + 'speeds = "fast"\n',
+            r"^s\.toml: run\.speeds: expected table or array, got string$",
+        ),
+        (
+            ACTORS + "speeds = [1, true, 2]\n",
+            r"^s\.toml: run\.speeds\[1\]: expected float, got bool$",
+        ),
+        (
+            ACTORS + "speeds = [1, 2]\n",
+            r"^s\.toml: run\.agents\[0\]: 3 agents, but run\.speeds lists 2 speeds "
+            r"\(one per agent\); every agent count must be 2",
+        ),
+        (
+            ACTORS.replace("agents = [3]", "agents = [2, 3]") + "speeds = [1, 2]\n",
+            r"^s\.toml: run\.agents\[1\]: 3 agents, but run\.speeds lists 2 speeds",
+        ),
+        (
+            ACTORS + '[run.speeds]\nmodel = "exponential"\nvalues = [1, 2]\n',
+            r"^s\.toml: run\.agents\[0\]: 3 agents, but run\.speeds\.values lists 2 speeds",
+        ),
+        (
+            ACTORS + '[run.speeds]\nmodel = "gamma"\n',
+            r"^s\.toml: run\.speeds\.model: unknown model 'gamma'; "
+            r"allowed: constant, exponential, lognormal$",
+        ),
+        (
+            ACTORS + "[run.speeds]\nvalues = [1, 2, 3]\n",
+            r"^s\.toml: run\.speeds\.model: missing required key; "
+            r"allowed: constant, exponential, lognormal$",
+        ),
+        (
+            ACTORS + '[run.speeds]\nmodel = "exponential"\nsigma = 0.5\n',
+            r"^s\.toml: run\.speeds\.sigma: only used by model 'lognormal', not 'exponential'",
+        ),
+        (
+            ACTORS + '[run.speeds]\nmodel = "constant"\nsigma = 0.5\n',
+            r"run\.speeds\.sigma: only used by model 'lognormal', not 'constant'",
+        ),
+        (
+            ACTORS + '[run.speeds]\nmodel = "lognormal"\nsigma = 0\n',
+            r"^s\.toml: run\.speeds\.sigma: must be a finite number > 0 .*got 0\.0$",
+        ),
+        (
+            ACTORS + '[run.speeds]\nmodel = "lognormal"\nsigma = -1\n',
+            r"run\.speeds\.sigma: must be a finite number > 0",
+        ),
+        (
+            ACTORS + '[run.speeds]\nmodel = "lognormal"\nvalues = [1, 0, 1]\n',
+            r"^s\.toml: run\.speeds\.values\[1\]: must be a finite number > 0 \(a speed\)",
+        ),
+        (
+            ACTORS + '[run.speeds]\nmodel = "lognormal"\nvalues = []\n',
+            r"^s\.toml: run\.speeds\.values: must not be empty",
+        ),
+        (
+            ACTORS + '[run.speeds]\nmodel = "lognormal"\nvalues = [1, "2", 3]\n',
+            r"^s\.toml: run\.speeds\.values\[1\]: expected float, got string$",
+        ),
+        (
+            ACTORS + '[run.speeds]\nmodel = "lognormal"\nsgima = 1\n',
+            r"^s\.toml: run\.speeds\.sgima: unknown key; allowed: model, sigma, values$",
+        ),
+        (
+            ACTORS + "speed = [1, 2, 3]\n",
+            r"run\.speed: unknown key; allowed: algorithms, horizon, agents, seeds, engine, "
+            r"speeds, latency, trigger, period, checkpoints$",
+        ),
         (
             BASE.replace('"dist-ucrl", "mod-ucrl2"', '"periodic"'),
             r"run\.period: required by algorithm 'periodic'",

@@ -4,11 +4,13 @@ from __future__ import annotations
 
 import csv
 import json
+import pickle
 from pathlib import Path
 
 import numpy as np
 import pytest
 
+from actorrl import durations, simulate
 from actorrl.experiments import RunError, RunSpec, expand, loads, run_all, write_outputs
 from actorrl.experiments.scenario import EnvironmentSpec
 from actorrl.result import SimulationResult
@@ -140,3 +142,133 @@ def test_no_rounds_figure_without_dist_ucrl(
     mod = [r for r in tiny_results if r.algorithm == "mod-ucrl2"]
     names = {p.name for p in write_outputs(tmp_path, loads(SCENARIO), mod)}
     assert "regret.png" in names and "rounds.png" not in names
+
+
+ACTORS = """
+name = "fleet"
+description = "heterogeneous fleet"
+[environment]
+kind = "riverswim"
+n_states = 6
+[run]
+algorithms = ["dist-ucrl", "mod-ucrl2"]
+agents = [2]
+seeds = 2
+horizon = 3000
+checkpoints = 50
+engine = "actors"
+latency = 0.5
+[run.speeds]
+model = "lognormal"
+sigma = 0.4
+values = [1.0, 2.0]
+"""
+
+
+@pytest.fixture(scope="module")
+def fleet_results() -> list[SimulationResult]:
+    return run_all(expand(loads(ACTORS)))
+
+
+def test_expand_passes_engine_speeds_latency_and_trigger() -> None:
+    specs = expand(loads(ACTORS))
+    model = durations.lognormal(0.4, [1.0, 2.0])
+    assert specs[0].simulate_kwargs() == {
+        "algorithm": "dist-ucrl",
+        "agents": 2,
+        "horizon": 3000,
+        "seed": 0,
+        "engine": "actors",
+        "checkpoints": 50,
+        "speeds": model,
+        "latency": 0.5,
+    }
+    assert specs[0].cost == 3.0 * 3000  # agent-steps: the sum of the speeds times T
+    text = ACTORS.replace('"dist-ucrl", "mod-ucrl2"', '"dist-ucrl"')
+    text = text.split("[run.speeds]")[0] + 'speeds = [1, 3]\ntrigger = "speed-aware"\n'
+    (spec, _) = expand(loads(text))
+    assert spec.simulate_kwargs()["speeds"] == (1.0, 3.0)
+    assert spec.simulate_kwargs()["trigger"] == "speed-aware"
+    assert spec.cost == 4.0 * 3000
+
+
+def test_run_specs_pickle_for_the_process_pool() -> None:
+    for text in (SCENARIO, ACTORS, ACTORS.split("[run.speeds]")[0] + "speeds = [1, 2]\n"):
+        for spec in expand(loads(text)):
+            copy = pickle.loads(pickle.dumps(spec))
+            assert copy == spec and copy.simulate_kwargs() == spec.simulate_kwargs()
+
+
+def test_actors_sweep_with_lognormal_speeds_and_latency(
+    tmp_path: Path, fleet_results: list[SimulationResult]
+) -> None:
+    scenario = loads(ACTORS)
+    assert [(r.algorithm, r.agents, r.seed, r.engine) for r in fleet_results] == [
+        (algorithm, 2, seed, "actors")
+        for algorithm in ("dist-ucrl", "mod-ucrl2")
+        for seed in (0, 1)
+    ]
+    # the speeds, the duration model and the latency reached simulate
+    mdp = scenario.environment.build()
+    direct = simulate(
+        mdp,
+        algorithm="dist-ucrl",
+        agents=2,
+        horizon=3000,
+        seed=1,
+        engine="actors",
+        speeds=durations.lognormal(0.4, [1.0, 2.0]),
+        latency=0.5,
+        checkpoints=50,
+    )
+    np.testing.assert_array_equal(fleet_results[1].regret, direct.regret)
+    np.testing.assert_array_equal(fleet_results[1].sync_times, direct.sync_times)
+    for result in fleet_results:  # agent 1 is twice as fast as agent 0
+        assert abs(result.steps[0] - 3000) < 300 and abs(result.steps[1] - 6000) < 600
+
+    write_outputs(tmp_path, scenario, fleet_results)
+    with (tmp_path / "summary.csv").open() as handle:
+        rows = list(csv.DictReader(handle))
+    assert [(r["algorithm"], r["agents"], r["engine"], r["mode"], r["seeds"]) for r in rows] == [
+        ("dist-ucrl", "2", "actors", "central", "2"),
+        ("mod-ucrl2", "2", "actors", "central", "2"),
+    ]
+    for row in rows:
+        assert float(row["horizon"]) == 3000.0
+        assert row["regret_ci95"] and row["pseudo_regret_ci95"]
+        assert float(row["sync_rounds_mean"]) >= 1 and float(row["messages_mean"]) > 0
+    with (tmp_path / "runs.csv").open() as handle:
+        runs = list(csv.DictReader(handle))
+    assert len(runs) == 4 and {r["engine"] for r in runs} == {"actors"}
+    saved = json.loads((tmp_path / "scenario.json").read_text())["run"]
+    assert saved["engine"] == "actors" and saved["latency"] == 0.5
+    assert saved["trigger"] == "paper"
+    assert saved["speeds"] == {"model": "lognormal", "sigma": 0.4, "values": [1.0, 2.0]}
+
+
+def test_actors_sweep_in_a_pool_matches_in_process(fleet_results: list[SimulationResult]) -> None:
+    specs = expand(loads(ACTORS))
+    pooled = run_all(specs[1:3], jobs=2)
+    for ours, theirs in zip(pooled, fleet_results[1:3], strict=True):
+        np.testing.assert_array_equal(ours.regret, theirs.regret)
+        np.testing.assert_array_equal(ours.steps, theirs.steps)
+
+
+def test_speed_aware_trigger_reaches_simulate() -> None:
+    text = ACTORS.replace('"dist-ucrl", "mod-ucrl2"', '"dist-ucrl"').replace(
+        "seeds = 2", "seeds = 1"
+    )
+    text = text.split("[run.speeds]")[0] + 'speeds = [1, 3]\ntrigger = "speed-aware"\n'
+    (result,) = run_all(expand(loads(text)))
+    direct = simulate(
+        loads(text).environment.build(),
+        agents=2,
+        horizon=3000,
+        engine="actors",
+        speeds=[1, 3],
+        latency=0.5,
+        trigger="speed-aware",
+        checkpoints=50,
+    )
+    np.testing.assert_array_equal(result.regret, direct.regret)
+    np.testing.assert_array_equal(result.triggers, direct.triggers)

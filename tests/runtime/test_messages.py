@@ -56,7 +56,8 @@ def test_malformed_messages_are_rejected(wire):
 def test_sparse_counts_round_trip_through_the_wire(transitions, reward_sums):
     reward_sums = np.where(transitions.sum(axis=2) > 0, reward_sums, 0.0)
     work_t, work_r = transitions.copy(), reward_sums.copy()
-    rows, pairs, sums = take_sparse(work_t, work_r)
+    rows, pairs, sums, total = take_sparse(work_t, work_r)
+    assert total == transitions.sum()
     assert not work_t.any() and not work_r.any()  # the agent's delta is reset
     sent = msg.Counts(0, 0, int(transitions.sum()), rows, pairs, sums)
     message = msg.decode(msg.encode(sent))
