@@ -61,7 +61,8 @@ def simulate(
     seed = _seed(seed)
     checkpoints = _positive_int("checkpoints", checkpoints)
     max_evi_iterations = _positive_int("max_evi_iterations", max_evi_iterations)
-    if not isinstance(horizon, numbers.Real) or not math.isfinite(horizon) or horizon < 1:
+    if (isinstance(horizon, bool) or not isinstance(horizon, numbers.Real)
+            or not math.isfinite(horizon) or horizon < 1):
         raise ValueError(f"horizon must be a finite number >= 1 (simulated time), got {horizon!r}")
     if algorithm == "ucrl2" and agents != 1:
         raise ValueError(
@@ -77,7 +78,8 @@ def simulate(
         raise ValueError(f"trigger={trigger!r} is a variant of 'dist-ucrl', not {algorithm!r}")
     durations = resolve_durations(speeds)
     durations.speeds_for(agents)  # validates one speed per agent
-    if not isinstance(latency, numbers.Real) or not (math.isfinite(latency) and latency >= 0):
+    if (isinstance(latency, bool) or not isinstance(latency, numbers.Real)
+            or not (math.isfinite(latency) and latency >= 0)):
         raise ValueError(f"latency must be a finite number >= 0 (simulated time), got {latency!r}")
     if topology is not None:
         raise ValueError("topology is only used by mode='gossip'")

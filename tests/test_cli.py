@@ -169,7 +169,7 @@ def test_bad_flags_exit_2_and_write_nothing(
         ),
         (
             TINY + 'engine = "actors"\nspeeds = [1, 2]\n',
-            r"run\.agents\[0\]: 1 agents, but run\.speeds lists 2 speeds",
+            r"run\.agents\[0\]: run\.speeds lists 2 speeds \(one per agent\), got 1 agent;",
         ),
         (
             TINY + 'engine = "actors"\ntrigger = "speed-aware"\n',

@@ -28,11 +28,35 @@ MDP = riverswim(6)
         ({"mode": "mesh"}, "mode must be one of"),
         ({"transport": "pigeon"}, "transport must be one of"),
         ({"checkpoints": 0}, "checkpoints must be a positive integer"),
+        ({"horizon": True}, "horizon must be a finite number >= 1"),
+        ({"speeds": [1.0, 2.0], "agents": 2}, "engine='reference' models unit speeds"),
+        ({"latency": 1.0}, "engine='reference' models unit speeds"),
+        ({"trigger": "speed-aware"}, "engine='reference' models unit speeds"),
+        ({"engine": "actors", "latency": -1.0}, "latency must be a finite number >= 0"),
+        ({"engine": "actors", "latency": float("nan")}, "latency must be a finite number >= 0"),
+        ({"engine": "actors", "speeds": [1.0, 2.0], "agents": 3}, "speeds lists 2 agents"),
+        ({"engine": "actors", "speeds": [1.0, 0.0]}, r"speeds\[1\] = 0.0"),
+        ({"engine": "actors", "speeds": "fast"}, "speeds must be None, a list"),
+        ({"engine": "actors", "trigger": "eager"}, "trigger must be one of"),
+        ({"engine": "actors", "trigger": "speed-aware", "algorithm": "mod-ucrl2"},
+         "variant of 'dist-ucrl'"),
+        ({"topology": "ring"}, "topology is only used by mode='gossip'"),
     ],
 )
 def test_bad_arguments_are_rejected_with_a_clear_message(kwargs, message):
     with pytest.raises(ValueError, match=message):
         actorrl.simulate(MDP, **kwargs)
+
+
+@pytest.mark.parametrize(
+    ("make", "message"),
+    [(lambda: actorrl.durations.lognormal(0.0), "sigma > 0"),
+     (lambda: actorrl.durations.DurationModel("gamma"), "duration kind must be one of"),
+     (lambda: actorrl.durations.exponential([]), "speeds is empty")],
+)
+def test_bad_duration_models_are_rejected(make, message):
+    with pytest.raises(ValueError, match=message):
+        make()
 
 
 def test_a_non_mdp_is_rejected_with_the_fix():

@@ -494,8 +494,9 @@ def _check_speed_count(run: RunConfig, source: str) -> None:
             raise ScenarioError(
                 source,
                 f"run.agents[{i}]",
-                f"{m} agents, but {path} lists {len(values)} speeds (one per agent); "
-                f"every agent count must be {len(values)}, or drop {path} (all speeds 1)",
+                f"{path} lists {len(values)} speeds (one per agent), got {m} "
+                f"agent{'' if m == 1 else 's'}; every agent count must be {len(values)}, "
+                f"or drop {path} (all speeds 1)",
             )
 
 

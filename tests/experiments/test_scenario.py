@@ -269,16 +269,16 @@ def test_to_dict_round_trips() -> None:
         ),
         (
             ACTORS + "speeds = [1, 2]\n",
-            r"^s\.toml: run\.agents\[0\]: 3 agents, but run\.speeds lists 2 speeds "
-            r"\(one per agent\); every agent count must be 2",
+            r"^s\.toml: run\.agents\[0\]: run\.speeds lists 2 speeds \(one per agent\), "
+            r"got 3 agents; every agent count must be 2, or drop run\.speeds \(all speeds 1\)$",
         ),
         (
             ACTORS.replace("agents = [3]", "agents = [2, 3]") + "speeds = [1, 2]\n",
-            r"^s\.toml: run\.agents\[1\]: 3 agents, but run\.speeds lists 2 speeds",
+            r"^s\.toml: run\.agents\[1\]: run\.speeds lists 2 speeds .*got 3 agents",
         ),
         (
             ACTORS + '[run.speeds]\nmodel = "exponential"\nvalues = [1, 2]\n',
-            r"^s\.toml: run\.agents\[0\]: 3 agents, but run\.speeds\.values lists 2 speeds",
+            r"^s\.toml: run\.agents\[0\]: run\.speeds\.values lists 2 speeds .*got 3 agents",
         ),
         (
             ACTORS + '[run.speeds]\nmodel = "gamma"\n',
