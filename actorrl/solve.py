@@ -3,7 +3,9 @@
 * :func:`solve` runs relative value iteration (RVI) on the aperiodicity transform
   ``P' = tau P + (1 - tau) I`` (same optimal gain and policies, any period becomes 1).
   It stops when ``span(u_{n+1} - u_n) < tol``; then ``min <= rho* <= max`` of that
-  difference, so the returned gain is within ``tol / 2`` of ``rho*``.
+  difference. The gain returned is then the greedy policy's gain solved exactly from its
+  Poisson equation (machine precision) when that agrees within ``tol``, else the RVI
+  midpoint (within ``tol / 2`` of ``rho*``).
 * The bias ``h`` solves the optimality equation ``rho* + h(s) = max_a r(s,a) + P h``
   (up to the RVI error), normalised so that ``min h = 0``; ``span(h) = max h``.
 * The policy is greedy for ``h``: in each state the lowest action index whose value
@@ -123,13 +125,31 @@ def solve(
     values = r + (flat @ bias).reshape(n_states, n_actions)
     tie = values >= values.max(axis=1, keepdims=True) - 10.0 * tol
     policy = np.argmax(tie, axis=1).astype(np.int64)
+    exact = _policy_gain(p, r, policy)
+    if exact is not None and abs(exact - gain) <= tol:
+        gain = exact  # the greedy policy's gain solved exactly: rho* to machine precision
     bias.flags.writeable = False
     policy.flags.writeable = False
     return Solution(gain, bias, policy, iterations)
 
 
+def _policy_gain(p: np.ndarray, r: np.ndarray, policy: np.ndarray) -> float | None:
+    """The gain of a unichain ``policy`` from its Poisson equation, or None if singular."""
+    n_states = r.shape[0]
+    states = np.arange(n_states)
+    chain = p[states, policy]
+    system = np.zeros((n_states + 1, n_states + 1))
+    system[:n_states, :n_states] = np.eye(n_states) - chain
+    system[:n_states, n_states] = 1.0  # (I - P) h + g 1 = r
+    system[n_states, 0] = 1.0  # h[0] = 0
+    rhs = np.concatenate([r[states, policy], [0.0]])
+    if np.linalg.cond(system) > 1e12:
+        return None
+    return float(np.linalg.solve(system, rhs)[n_states])
+
+
 def optimal_gain(mdp: TabularMDP, tol: float = 1e-10, *, max_iter: int = MAX_ITER) -> float:
-    """The optimal average reward ``rho*`` (within ``tol / 2``), see :func:`solve`."""
+    """The optimal average reward ``rho*``, see :func:`solve`."""
     return solve(mdp, tol, max_iter=max_iter).gain
 
 

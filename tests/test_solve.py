@@ -457,3 +457,9 @@ def test_gridworld_values():
     assert d == pytest.approx(lp_times.max(), rel=1e-7)
     assert d == pytest.approx(GRIDWORLD_DIAMETER, rel=1e-10)
     print(f"gridworld: gain {res.gain!r}, diameter {d!r}")
+
+
+def test_the_gain_is_exact_to_machine_precision():
+    # RVI stops at tol = 1e-10; the greedy policy's Poisson equation then gives rho*.
+    assert optimal_gain(riverswim(6)) == pytest.approx(RIVERSWIM6_GAIN, abs=1e-14)
+    assert optimal_gain(riverswim(6), tol=1e-6) == pytest.approx(RIVERSWIM6_GAIN, abs=1e-14)
