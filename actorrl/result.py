@@ -8,10 +8,11 @@ from dataclasses import dataclass, field
 import numpy as np
 
 
-def theorem2_bound(agents: int, n_states: int, n_actions: int, horizon: float) -> float:
-    """Theorem 2's bound ``1 + 2MAS + MAS log2(MT)`` on dist-UCRL's sync rounds."""
+def theorem2_bound(agents: int, n_states: int, n_actions: int, samples: float) -> float:
+    """Theorem 2's bound ``1 + 2MAS + MAS log2(MT)`` on dist-UCRL's sync rounds, with
+    ``samples`` the total number of samples ``MT`` (its proof only uses that total)."""
     mas = agents * n_actions * n_states
-    return 1.0 + 2.0 * mas + mas * math.log2(max(agents * horizon, 1.0))
+    return 1.0 + 2.0 * mas + mas * math.log2(max(samples, 1.0))
 
 
 def checkpoint_times(horizon: float, n_checkpoints: int) -> np.ndarray:
@@ -60,6 +61,8 @@ class SimulationResult:
     bytes: dict[str, int] = field(default_factory=dict)
     control_messages: dict[str, int] = field(default_factory=dict)
     wasted_steps: int = 0
+    trigger: str = "paper"
+    speeds: np.ndarray | None = None
 
     def __repr__(self) -> str:
         final = float(self.average_regret[-1]) if self.regret.size else float("nan")
@@ -97,9 +100,16 @@ class SimulationResult:
         """How many EVI calls stopped at the iteration cap instead of converging."""
         return int(np.count_nonzero(self.evi_iterations < 0))
 
+    @property
+    def theorem2_applies(self) -> bool:
+        """Whether Theorem 2 bounds this run's rounds (dist-UCRL with the paper's trigger)."""
+        return self.algorithm in ("dist-ucrl", "ucrl2") and self.trigger == "paper"
+
     def theorem2_bound(self) -> float:
-        """Theorem 2's bound on the rounds of an equal-speed dist-UCRL run like this one."""
-        return theorem2_bound(self.agents, self.n_states, self.n_actions, self.horizon)
+        """Theorem 2's bound for this run's ``M``, ``S``, ``A`` and total samples (``MT``
+        at unit speeds)."""
+        samples = float(self.steps.sum())
+        return theorem2_bound(self.agents, self.n_states, self.n_actions, samples)
 
     def rounds_until(self, times: np.ndarray) -> np.ndarray:
         """Number of syncs that happened at or before each of ``times``."""

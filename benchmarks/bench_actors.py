@@ -1,6 +1,6 @@
 """Actor runtime against the reference engine, side by side in one run.
 
-    python benchmarks/bench_actors.py [--repeat 5] [--horizon 100000] [--agents 16]
+    python benchmarks/bench_actors.py [--repeat 10] [--horizon 100000] [--agents 16]
 
 Prints agent-steps/s of both engines on RiverSwim-6 with equal speeds (and their
 ratio), the cost of a heterogeneous fleet (lognormal durations, sigma 0.5) relative to
@@ -16,19 +16,22 @@ import actorrl
 from actorrl.envs import riverswim
 
 
-def best(fn, repeat: int):
-    result = fn()  # warm-up (compilation or cache load)
-    seconds = []
+def best_of_interleaved(runs: dict, repeat: int) -> dict:
+    """Best time of each run over ``repeat`` rounds that alternate the runs (so that a
+    slow moment of the machine hits all of them alike), after a warm-up of each."""
+    results = {name: fn() for name, fn in runs.items()}
+    seconds: dict = {name: [] for name in runs}
     for _ in range(repeat):
-        start = time.perf_counter()
-        result = fn()
-        seconds.append(time.perf_counter() - start)
-    return min(seconds), result
+        for name, fn in runs.items():
+            start = time.perf_counter()
+            results[name] = fn()
+            seconds[name].append(time.perf_counter() - start)
+    return {name: (min(seconds[name]), results[name]) for name in runs}
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--repeat", type=int, default=5)
+    parser.add_argument("--repeat", type=int, default=10)
     parser.add_argument("--horizon", type=float, default=100_000)
     parser.add_argument("--agents", type=int, default=16)
     args = parser.parse_args()
@@ -45,8 +48,7 @@ def main() -> None:
           f"best of {args.repeat}")
     print(f"{'run':<24} {'seconds':>8} {'agent-steps/s':>14} {'rounds':>7} {'wasted':>8}")
     figures = {}
-    for name, fn in runs.items():
-        seconds, res = best(fn, args.repeat)
+    for name, (seconds, res) in best_of_interleaved(runs, args.repeat).items():
         steps = int(res.steps.sum())
         figures[name] = seconds
         wasted = res.wasted_steps / steps

@@ -220,4 +220,5 @@ def simulate_reference(
         triggers=triggers,
         evi_iterations=iterations,
         messages={kind: int(n) for kind, n in zip(MESSAGE_KINDS, messages, strict=True) if n},
+        speeds=np.ones(agents),
     )

@@ -57,8 +57,11 @@ def rounds_figure(
         first = group[0]
         color = colors[first.agents]
         grid = _band(ax, group, _rounds_curve, color, first.algorithm, f"M={first.agents}")
-        bound = [theorem2_bound(first.agents, first.n_states, first.n_actions, t) for t in grid]
-        ax.plot(grid, bound, color=color, linestyle=":", linewidth=1.0)
+        if first.theorem2_applies:
+            rate = first.agents if first.speeds is None else float(first.speeds.sum())
+            bound = [theorem2_bound(first.agents, first.n_states, first.n_actions, rate * t)
+                     for t in grid]  # samples by time t: M t at unit speeds
+            ax.plot(grid, bound, color=color, linestyle=":", linewidth=1.0)
     ax.plot([], [], color="gray", linestyle=":", label="Theorem 2 bound")
     ax.set_yscale("log")
     ax.set_xlabel("time step t")

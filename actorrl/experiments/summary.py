@@ -125,7 +125,7 @@ def summarize_group(results: Sequence[SimulationResult]) -> SummaryRow:
         pseudo_regret_ci95=pseudo[1],
         sync_rounds_mean=float(np.mean(rounds)),
         sync_rounds_max=int(max(rounds)),
-        theorem2_bound=first.theorem2_bound() if first.algorithm == "dist-ucrl" else None,
+        theorem2_bound=first.theorem2_bound() if first.theorem2_applies else None,
         messages_mean=float(np.mean([r.total_messages for r in results])),
         bytes_mean=float(np.mean([r.total_bytes for r in results])),
     )

@@ -90,7 +90,8 @@ class AgentActor:
             message = await self.transport.agent_inbox(self.index)
             if isinstance(message, msg.Advance):
                 self.advance(message.until)
-                await self.clock.wait_until(message.until)
+                if self.clock.realtime:
+                    await self.clock.wait_until(message.until)
                 if message.upload:
                     self.cut(message.until)
                     await self._upload()

@@ -14,6 +14,8 @@ import time
 class VirtualClock:
     """Simulated time only: ``wait_until`` returns at once."""
 
+    realtime = False
+
     def __init__(self) -> None:
         self.now = 0.0
 
@@ -23,6 +25,8 @@ class VirtualClock:
 
 class WallClock:
     """Simulated time ``t`` happens ``t * seconds_per_unit`` seconds after ``start``."""
+
+    realtime = True
 
     def __init__(self, seconds_per_unit: float, start: float | None = None) -> None:
         if not seconds_per_unit > 0:

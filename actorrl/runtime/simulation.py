@@ -31,10 +31,20 @@ def simulate_actors(
     speed_aware: bool = False,
 ) -> SimulationResult:
     """Run the actor runtime on asyncio queues in simulated time (arguments validated)."""
-    return asyncio.run(
+    return run_event_loop(
         _run(mdp, algorithm, agents, horizon, seed, durations, latency, period, n_checkpoints,
              gain, max_evi_iterations, speed_aware)
     )
+
+
+def run_event_loop(coroutine):
+    """Run ``coroutine`` on uvloop where it is installed (Linux, macOS), else on asyncio's
+    default loop; the results are the same, uvloop only dispatches faster."""
+    try:
+        import uvloop
+    except ImportError:
+        return asyncio.run(coroutine)
+    return uvloop.run(coroutine)
 
 
 async def _run(mdp, algorithm, agents, horizon, seed, durations, latency, period,
@@ -102,4 +112,6 @@ async def _run(mdp, algorithm, agents, horizon, seed, durations, latency, period
         bytes=dict(accounting.bytes),
         control_messages=dict(accounting.control_messages),
         wasted_steps=sum(r.wasted_steps for r in reports),
+        trigger="speed-aware" if speed_aware else "paper",
+        speeds=speeds,
     )

@@ -54,7 +54,7 @@ def test_inner_maximisation_matches_linear_program(problem):
     assert p @ u == pytest.approx(value, abs=1e-12)
     # HiGHS solves to about 1e-7; the exact vertex optimum is checked where enumerable.
     assert value == pytest.approx(_lp_optimistic_value(p_hat, radius, u), abs=1e-6)
-    if len(u) <= 3:
+    if len(u) <= 3 and radius > 1e-6:  # vertex enumeration is ill-conditioned below
         best_vertex = max(v @ u for v in _polytope_vertices(p_hat, radius))
         assert value == pytest.approx(best_vertex, abs=1e-9)
 

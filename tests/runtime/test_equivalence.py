@@ -70,3 +70,14 @@ def test_a_trigger_on_the_final_step_starts_no_epoch_in_either_engine():
     act = actorrl.simulate(mdp, agents=4, horizon=last, seed=0, engine="actors")
     assert ref.sync_rounds == 10 and ref.sync_times[-1] < last
     assert_same_trajectory(ref, act)
+
+
+def test_the_event_loop_does_not_change_the_result(monkeypatch):
+    mdp = ENVIRONMENTS["riverswim6"]
+    kwargs = {"agents": 4, "horizon": 3_000, "seed": 6, "engine": "actors",
+              "speeds": actorrl.durations.exponential([1.0, 2.0, 1.0, 0.5])}
+    fast = actorrl.simulate(mdp, **kwargs)
+    monkeypatch.setitem(__import__("sys").modules, "uvloop", None)  # plain asyncio loop
+    plain = actorrl.simulate(mdp, **kwargs)
+    assert_same_trajectory(fast, plain)
+    assert fast.bytes == plain.bytes
