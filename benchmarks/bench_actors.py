@@ -46,14 +46,15 @@ def main() -> None:
     }
     print(f"RiverSwim-6, dist-UCRL, M = {args.agents}, T = {args.horizon:g}, "
           f"best of {args.repeat}")
-    print(f"{'run':<24} {'seconds':>8} {'agent-steps/s':>14} {'rounds':>7} {'wasted':>8}")
+    print(f"{'run':<24} {'seconds':>8} {'agent-steps/s':>14} {'rounds':>7} {'ms/round':>9} "
+          f"{'wasted':>8}")
     figures = {}
     for name, (seconds, res) in best_of_interleaved(runs, args.repeat).items():
         steps = int(res.steps.sum())
         figures[name] = seconds
         wasted = res.wasted_steps / steps
         print(f"{name:<24} {seconds:>8.3f} {steps / seconds / 1e6:>12.2f} M "
-              f"{res.sync_rounds:>7} {wasted:>8.2%}")
+              f"{res.sync_rounds:>7} {seconds / res.sync_rounds * 1e3:>9.3f} {wasted:>8.2%}")
     print(f"\nactors / reference throughput: {figures['reference'] / figures['actors']:.2f}x "
           "(target >= 0.5)")
     print(f"heterogeneous / equal-speed actor time: "
