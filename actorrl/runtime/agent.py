@@ -1,8 +1,9 @@
-"""The agent actor: one asyncio task that owns its environment copy, counters and speed.
+"""The agent: its environment copy, counters and speed, and the actor that serves it.
 
-It steps in compiled chunks (no per-step Python), tentatively, and keeps exactly the
-steps the coordinator's cut allows; the rest are discarded and re-drawn identically
-later. Its loop only reacts to messages, so any transport can carry them.
+:class:`AgentCore` steps in compiled chunks (no per-step Python), tentatively, and keeps
+exactly the steps a cut allows; the rest are discarded and re-drawn identically later.
+:class:`AgentActor` is the asyncio task that drives a core from a coordinator's
+messages, over any transport; gossip peers drive the same core themselves.
 """
 
 from __future__ import annotations
@@ -37,8 +38,8 @@ class Environment:
         return self.mean_rewards.shape[1]
 
 
-class AgentActor:
-    """Agent ``index`` of a run, reacting to the coordinator's messages."""
+class AgentCore:
+    """Agent ``index``'s stepping, cut-back, counts and regret records."""
 
     def __init__(
         self,
@@ -51,15 +52,11 @@ class AgentActor:
         trigger_scale: float,
         trigger_share: float,
         checkpoints: np.ndarray,
-        transport: Transport,
-        clock: VirtualClock | WallClock,
         buffer_size: int = 1 << 14,
         report_steps: bool = False,
     ) -> None:
         self.index = index
         self.env = env
-        self.transport = transport
-        self.clock = clock
         self.trigger_scale = trigger_scale
         self.trigger_share = trigger_share
         self.report_steps = report_steps  # mod-UCRL2: the server checks every step
@@ -77,47 +74,18 @@ class AgentActor:
         # the samples not uploaded yet (tentative ones included until a cut)
         self.delta_transitions = np.zeros((s, a, s), dtype=np.int64)
         self.delta_rewards = np.zeros((s, a))
-        self.progress = np.zeros(4)
+        self.progress_log = np.zeros(4)
         self.regret = np.zeros(len(checkpoints))
         self.pseudo_regret = np.zeros(len(checkpoints))
         self.trigger_time: float | None = None
         self.triggers = 0
         self.wasted_steps = 0
 
-    async def run(self) -> None:
-        """Serve messages until :class:`~actorrl.runtime.messages.Finish`."""
-        while True:
-            message = await self.transport.agent_inbox(self.index)
-            if isinstance(message, msg.Advance):
-                self.advance(message.until)
-                if self.clock.realtime:
-                    await self.clock.wait_until(message.until)
-                if message.upload:
-                    self.cut(message.until)
-                    await self._upload()
-                else:
-                    await self.transport.to_coordinator(self._progress())
-            elif isinstance(message, msg.Pause):
-                if self.cut(message.until):
-                    await self._request()
-                await self._upload()
-            elif isinstance(message, msg.Policy):
-                self._begin_epoch(message)
-            elif isinstance(message, msg.Finish):
-                # A request sent before the horizon counts even if no sync can follow it.
-                if self.cut(message.until) and self.trigger_time < message.horizon:
-                    await self._request()
-                chunk.finish_checkpoints(self.env.gain, self.checkpoints, self.progress,
-                                         self.regret, self.pseudo_regret)
-                await self.transport.to_coordinator(self.report())
-                return
-            else:
-                raise TypeError(f"agent {self.index} cannot handle {type(message).__name__}")
-
-    def _begin_epoch(self, message: msg.Policy) -> None:
-        self.epoch = message.epoch
-        self.policy = np.asarray(message.policy, dtype=np.int64)
-        self.epoch_start = np.asarray(message.visits, dtype=np.int64)
+    def begin_epoch(self, epoch: int, policy, visits) -> None:
+        """Start epoch ``epoch`` with its policy and ``N_k`` (arrays or nested lists)."""
+        self.epoch = epoch
+        self.policy = np.asarray(policy, dtype=np.int64)
+        self.epoch_start = np.asarray(visits, dtype=np.int64)
         self.epoch_visits[:] = 0
         self.trigger_time = None
 
@@ -138,7 +106,7 @@ class AgentActor:
                 self.epoch_visits, self.trigger_scale, self.trigger_share, self.ints,
                 self.floats, until, self.states_buffer, self.times_buffer,
                 self.delta_transitions, self.delta_rewards, env.gain, self.checkpoints,
-                self.progress, self.regret, self.pseudo_regret,
+                self.progress_log, self.regret, self.pseudo_regret,
             )
             if status == chunk.TRIGGERED:
                 self.trigger_time = float(self.floats[chunk.TIME])
@@ -156,7 +124,7 @@ class AgentActor:
             keep = chunk.cut_back(
                 env.cdf, env.mean_rewards, env.bernoulli, self.policy, self.ints, self.floats,
                 until, self.states_buffer, self.times_buffer, self.delta_transitions,
-                self.delta_rewards, self.checkpoints, self.progress,
+                self.delta_rewards, self.checkpoints, self.progress_log,
             )
             self.wasted_steps += buffered - keep
         else:
@@ -166,7 +134,7 @@ class AgentActor:
             self.trigger_time = None
         return kept_trigger
 
-    def _progress(self) -> msg.Progress:
+    def progress(self) -> msg.Progress:
         time = float(self.floats[chunk.TIME])
         if not self.report_steps:
             return msg.Progress(self.epoch, self.index, time, self.trigger_time)
@@ -176,20 +144,63 @@ class AgentActor:
         return msg.Progress(self.epoch, self.index, time, None, self.times_buffer[:n].copy(),
                             pairs)
 
-    async def _request(self) -> None:
+    def sync_request(self) -> msg.SyncRequest:
+        """The request of this epoch's kept trigger (counted as sent)."""
         self.triggers += 1
-        await self.transport.to_coordinator(
-            msg.SyncRequest(self.epoch, self.index, float(self.trigger_time))
-        )
+        return msg.SyncRequest(self.epoch, self.index, float(self.trigger_time))
 
-    async def _upload(self) -> None:
+    def take_counts(self) -> msg.Counts:
+        """The samples not uploaded yet, as a message; they are then cleared."""
         rows, pairs, sums, steps = chunk.take_sparse(self.delta_transitions, self.delta_rewards)
-        await self.transport.to_coordinator(
-            msg.Counts(self.epoch, self.index, steps, rows, pairs, sums)
-        )
+        return msg.Counts(self.epoch, self.index, steps, rows, pairs, sums)
+
+    def finish(self) -> msg.Report:
+        """Record the remaining checkpoints (end of the run) and report."""
+        chunk.finish_checkpoints(self.env.gain, self.checkpoints, self.progress_log,
+                                 self.regret, self.pseudo_regret)
+        return self.report()
 
     def report(self) -> msg.Report:
         return msg.Report(
             self.index, int(self.ints[chunk.STEP]), self.triggers, self.wasted_steps,
             self.regret.tolist(), self.pseudo_regret.tolist(),
         )
+
+
+class AgentActor(AgentCore):
+    """Agent ``index`` of a run as an asyncio actor, reacting to the coordinator's messages."""
+
+    def __init__(self, *args, transport: Transport, clock: VirtualClock | WallClock,
+                 **kwargs) -> None:
+        super().__init__(*args, **kwargs)
+        self.transport = transport
+        self.clock = clock
+
+    async def run(self) -> None:
+        """Serve messages until :class:`~actorrl.runtime.messages.Finish`."""
+        send = self.transport.to_coordinator
+        while True:
+            message = await self.transport.agent_inbox(self.index)
+            if isinstance(message, msg.Advance):
+                self.advance(message.until)
+                if self.clock.realtime:
+                    await self.clock.wait_until(message.until)
+                if message.upload:
+                    self.cut(message.until)
+                    await send(self.take_counts())
+                else:
+                    await send(self.progress())
+            elif isinstance(message, msg.Pause):
+                if self.cut(message.until):
+                    await send(self.sync_request())
+                await send(self.take_counts())
+            elif isinstance(message, msg.Policy):
+                self.begin_epoch(message.epoch, message.policy, message.visits)
+            elif isinstance(message, msg.Finish):
+                # A request sent before the horizon counts even if no sync can follow it.
+                if self.cut(message.until) and self.trigger_time < message.horizon:
+                    await send(self.sync_request())
+                await send(self.finish())
+                return
+            else:
+                raise TypeError(f"agent {self.index} cannot handle {type(message).__name__}")

@@ -70,8 +70,8 @@ async def _run(mdp, algorithm, agents, horizon, seed, durations, latency, period
         else:
             scale, share = float(agents), 1.0
         actors.append(AgentActor(i, env, seed, durations.kind_code, float(speeds[i]),
-                                 durations.sigma, scale, share, checkpoints, transport, clock,
-                                 report_steps=interleaved))
+                                 durations.sigma, scale, share, checkpoints,
+                                 report_steps=interleaved, transport=transport, clock=clock))
     coordinator = Coordinator(
         mdp.n_states, mdp.n_actions, agents, float(horizon), transport, latency=latency,
         period=float(period) if algorithm == "periodic" else None,
