@@ -6,8 +6,18 @@ _configure_numba_cache()
 
 from actorrl import envs, solve  # noqa: E402
 from actorrl.result import SimulationResult  # noqa: E402
-from actorrl.runtime import durations  # noqa: E402
+from actorrl.runtime import durations, topology  # noqa: E402
+from actorrl.runtime.network import Faults  # noqa: E402
 from actorrl.simulate import ALGORITHMS, simulate  # noqa: E402
 
-__all__ = ["ALGORITHMS", "SimulationResult", "durations", "envs", "simulate", "solve"]
+__all__ = [
+    "ALGORITHMS",
+    "Faults",
+    "SimulationResult",
+    "durations",
+    "envs",
+    "simulate",
+    "solve",
+    "topology",
+]
 __version__ = "0.1.0"

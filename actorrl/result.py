@@ -63,6 +63,7 @@ class SimulationResult:
     wasted_steps: int = 0
     trigger: str = "paper"
     speeds: np.ndarray | None = None
+    details: dict = field(default_factory=dict)
 
     def __repr__(self) -> str:
         final = float(self.average_regret[-1]) if self.regret.size else float("nan")

@@ -15,7 +15,7 @@ from actorrl.solve import optimal_gain
 ALGORITHMS = tuple(ALGORITHM_RULES)
 ENGINES = ("reference", "actors")
 TRIGGERS = ("paper", "speed-aware")
-MODES = ("central",)
+MODES = ("central", "gossip")
 TRANSPORTS = ("queue",)
 
 
@@ -33,6 +33,8 @@ def simulate(
     transport: str = "queue",
     period: int | None = None,
     trigger: str = "paper",
+    broadcast: str = "flood",
+    faults: object = None,
     checkpoints: int = 200,
     max_evi_iterations: int = DEFAULT_MAX_ITER,
 ) -> SimulationResult:
@@ -47,6 +49,9 @@ def simulate(
     duration model from :mod:`actorrl.durations`) with broadcast ``latency``.
     ``trigger="speed-aware"`` (dist-UCRL on the actors engine) replaces the paper's
     ``nu_i >= max(1, N) / M`` by ``nu_i >= max(1, N) v_i / sum(v)``.
+    ``mode="gossip"`` runs dist-UCRL with no coordinator on a peer-to-peer ``topology``
+    (``latency`` is then per hop; ``broadcast="flood"`` or ``"spanning-tree"``; seeded
+    message ``faults`` from :class:`actorrl.Faults`).
     """
     if not isinstance(mdp, TabularMDP):
         raise TypeError(
@@ -81,8 +86,11 @@ def simulate(
     if (isinstance(latency, bool) or not isinstance(latency, numbers.Real)
             or not (math.isfinite(latency) and latency >= 0)):
         raise ValueError(f"latency must be a finite number >= 0 (simulated time), got {latency!r}")
-    if topology is not None:
-        raise ValueError("topology is only used by mode='gossip'")
+    if mode == "gossip":
+        return _gossip(mdp, algorithm, agents, horizon, seed, durations, latency, engine,
+                       trigger, topology, broadcast, faults, checkpoints, max_evi_iterations)
+    if topology is not None or broadcast != "flood" or faults is not None:
+        raise ValueError("topology, broadcast and faults are only used by mode='gossip'")
     if engine == "reference":
         if not durations.is_lockstep or latency != 0.0 or trigger != "paper":
             raise ValueError(
@@ -106,6 +114,32 @@ def simulate(
         gain=optimal_gain(mdp),
         max_evi_iterations=max_evi_iterations,
         speed_aware=trigger == "speed-aware",
+    )
+
+
+def _gossip(mdp, algorithm, agents, horizon, seed, durations, latency, engine, trigger,
+            topology, broadcast, faults, checkpoints, max_evi_iterations):
+    from actorrl.runtime import gossip
+    from actorrl.runtime.network import Faults
+    from actorrl.runtime.topology import resolve
+
+    if engine != "actors":
+        raise ValueError("mode='gossip' runs on the actor runtime: use engine='actors'")
+    if algorithm not in ("dist-ucrl", "ucrl2") or trigger != "paper":
+        raise ValueError(
+            f"mode='gossip' runs dist-UCRL with the paper's trigger, not {algorithm!r} "
+            f"with trigger={trigger!r}"
+        )
+    _check_choice("broadcast", broadcast, gossip.BROADCASTS)
+    if faults is None:
+        faults = Faults()
+    elif not isinstance(faults, Faults):
+        raise ValueError(f"faults must be an actorrl.Faults, got {faults!r}")
+    return gossip.simulate_gossip(
+        mdp, agents=agents, horizon=float(horizon), seed=seed, durations=durations,
+        latency=float(latency), n_checkpoints=checkpoints, gain=optimal_gain(mdp),
+        max_evi_iterations=max_evi_iterations, topology=resolve(topology, agents, seed),
+        broadcast=broadcast, faults=faults,
     )
 
 

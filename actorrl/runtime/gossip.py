@@ -1,0 +1,367 @@
+"""Gossip mode: dist-UCRL with no central server, on a connected peer-to-peer network.
+
+Every peer is an agent that also keeps the aggregated statistics and runs the same
+deterministic SYNCHRONIZE + EVI, so all peers hold the same policy. A peer whose step
+triggers pauses and floods a sync request; a peer that receives any sync traffic of the
+epoch pauses at its arrival (per-hop ``latency`` h: a peer ``d`` hops from the trigger
+pauses at ``tau* + d h``) and forwards it; once paused, a peer floods its counts delta,
+and it synchronises once it holds all M deltas. Messages carry ``(epoch, origin, kind)``
+ids and are de-duplicated. ``broadcast="spanning-tree"`` instead sends requests along a
+breadth-first tree and aggregates counts up to its root and back down (O(M) messages).
+
+The :class:`GossipDriver` is the simulated network and clock, not a server: it lets the
+peers run tentative steps in windows of simulated time and hands them the network's
+deliveries in time order, exactly as the central runtime's coordinator runs windows.
+The exchange of counts takes no simulated time in the semantics (as the central
+uploads); its delivery times only measure each round's latency.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from actorrl.learn.synchronize import synchronize
+from actorrl.runtime import messages as msg
+from actorrl.runtime.agent import AgentCore
+from actorrl.runtime.network import SimulatedNetwork
+from actorrl.runtime.topology import Topology
+
+FLOOD = "flood"
+TREE = "spanning-tree"
+BROADCASTS = (FLOOD, TREE)
+
+
+class Aggregate(msg.Message, frozen=True):
+    """Spanning tree: the summed counts of a subtree (up) or of everybody (down)."""
+
+    KIND = "aggregate"
+    epoch: int
+    sender: int
+    down: bool
+    steps: int
+    transitions: list[tuple[int, int, int, int]]
+    pairs: list[tuple[int, int]]
+    reward_sums: list[float]
+
+
+class Peer(AgentCore):
+    """A gossip peer: an agent that floods, aggregates and synchronises by itself."""
+
+    def __init__(self, *args, neighbors: tuple[int, ...], parent: int, children: list[int],
+                 agents: int, broadcast: str, max_evi_iterations: int, **kwargs) -> None:
+        super().__init__(*args, **kwargs)
+        self.neighbors = neighbors
+        self.parent = parent
+        self.children = children
+        self.agents = agents
+        self.broadcast = broadcast
+        self.max_evi_iterations = max_evi_iterations
+        n_states, n_actions = self.env.n_states, self.env.n_actions
+        self.transitions = np.zeros((n_states, n_actions, n_states), dtype=np.int64)
+        self.reward_sums = np.zeros((n_states, n_actions))
+        self.total = 0
+        self.policies: list[np.ndarray] = []
+        self.outbox: list[tuple[int, msg.Message]] = []
+        self._new_epoch(0)
+
+    # -- epoch state ------------------------------------------------------------------------
+    def _new_epoch(self, epoch: int) -> None:
+        self.stop: float | None = None
+        self.seen: set[tuple[int, int, str]] = set()
+        self.deltas: dict[int, msg.Message] = {}
+        self.up: dict[int, msg.Message] = {}
+        self.synced = False
+        self.sync_epoch = epoch
+
+    def synchronize(self) -> None:
+        """Run SYNCHRONIZE on the aggregated data and start the next epoch."""
+        policy, iterations = synchronize(self.transitions, self.reward_sums, self.agents,
+                                         float(self.total), self.max_evi_iterations)
+        self.policies.append(policy)
+        self.evi_iterations = iterations
+        self.begin_epoch(len(self.policies) - 1, policy, self.transitions.sum(axis=2))
+
+    @property
+    def tree(self) -> bool:
+        return self.broadcast == TREE
+
+    def _links(self, exclude: int = -1) -> list[int]:
+        if self.tree:
+            links = ([self.parent] if self.parent >= 0 else []) + self.children
+        else:
+            links = list(self.neighbors)
+        return [v for v in links if v != exclude]
+
+    # -- events ------------------------------------------------------------------------------
+    def emit_trigger(self, now: float) -> None:
+        """This peer's own triggering step completed at ``now`` (before any pause)."""
+        if self.stop is None:
+            self._pause(now)
+
+    def receive(self, src: int, message: msg.Message, now: float) -> None:
+        """Handle one delivery from neighbour ``src`` at simulated time ``now``."""
+        if message.epoch != self.epoch:
+            raise RuntimeError(f"peer {self.index} got epoch {message.epoch} traffic in "
+                               f"epoch {self.epoch}")
+        key = _identity(message)
+        if key in self.seen:
+            return
+        self.seen.add(key)
+        if self.stop is None:
+            self._pause(now)
+        if isinstance(message, msg.SyncRequest):
+            self._forward(message, exclude=src)
+        elif isinstance(message, msg.Counts):
+            self.deltas[message.agent] = message
+            self._forward(message, exclude=src)
+            if len(self.deltas) == self.agents:
+                for delta in self.deltas.values():
+                    self._merge(delta)
+                self.synced = True
+        elif isinstance(message, Aggregate):
+            if message.down:
+                self._merge(message)
+                self._forward(message, exclude=src)
+                self.synced = True
+            else:
+                self.up[message.sender] = message
+                self._convergecast()
+
+    def _pause(self, now: float) -> None:
+        self.stop = now
+        if self.cut(now):  # its own trigger is kept: it requested the sync
+            request = self.sync_request()
+            self.seen.add(_identity(request))
+            self._forward(request)
+        own = self.take_counts()
+        if self.tree:
+            self.own = own
+            self._convergecast()
+        else:
+            self.deltas[self.index] = own
+            self.seen.add(_identity(own))
+            self._forward(own)
+            if len(self.deltas) == self.agents:
+                for delta in self.deltas.values():
+                    self._merge(delta)
+                self.synced = True
+
+    def _convergecast(self) -> None:
+        if self.stop is None or len(self.up) < len(self.children):
+            return
+        own = self.own
+        rows = np.zeros_like(self.transitions)
+        sums = np.zeros_like(self.reward_sums)
+        steps = own.steps
+        msg.add_counts(own, rows, sums)
+        for part in self.up.values():
+            msg.add_counts(part, rows, sums)
+            steps += part.steps
+        total = _aggregate(self.epoch, self.index, self.parent < 0, steps, rows, sums)
+        if self.parent >= 0:
+            self.outbox.append((self.parent, total))
+        else:  # the root: everybody's counts
+            self._merge(total)
+            self.synced = True
+            self.seen.add(_identity(total))
+            self._forward(total)
+
+    def _merge(self, counts: msg.Message) -> None:
+        msg.add_counts(counts, self.transitions, self.reward_sums)
+        self.total += counts.steps
+
+    def _forward(self, message: msg.Message, exclude: int = -1) -> None:
+        for v in self._links(exclude):
+            if isinstance(message, Aggregate) and self.tree and v == self.parent:
+                continue  # the total only travels down
+            self.outbox.append((v, message))
+
+
+def _identity(message: msg.Message) -> tuple[int, int, str]:
+    origin = getattr(message, "agent", None)
+    if origin is None:
+        origin = -1 if message.down else message.sender
+    return (message.epoch, origin, message.KIND)
+
+
+def _aggregate(epoch, sender, down, steps, transitions, reward_sums) -> Aggregate:
+    from actorrl.kernels.chunk import take_sparse
+
+    rows, pairs, sums, _ = take_sparse(transitions.copy(), reward_sums.copy())
+    return Aggregate(epoch, sender, down, steps, rows, pairs, sums)
+
+
+@dataclass
+class GossipLog:
+    sync_times: list[float] = field(default_factory=list)
+    sync_samples: list[int] = field(default_factory=list)
+    round_latency: list[float] = field(default_factory=list)
+    evi_iterations: list[int] = field(default_factory=list)
+    agree: bool = True
+    reports: list[msg.Report] = field(default_factory=list)
+
+
+class GossipDriver:
+    """Simulated time and the network for a set of peers (no protocol logic of its own)."""
+
+    def __init__(self, peers: list[Peer], topology: Topology, network: SimulatedNetwork,
+                 horizon: float) -> None:
+        self.peers = peers
+        self.topology = topology
+        self.network = network
+        self.horizon = horizon
+        self.log = GossipLog()
+
+    def run(self) -> GossipLog:
+        for peer in self.peers:
+            peer.synchronize()
+        self.log.sync_times.append(0.0)
+        self.log.sync_samples.append(0)
+        self.log.evi_iterations.append(self.peers[0].evi_iterations)
+        start, length = 0.0, 1.0
+        while True:
+            end = self._epoch(start, length)
+            if end is None:
+                return self.log
+            length = max(end - start, 1e-9)
+            start = end
+
+    def _epoch(self, start: float, length: float) -> float | None:
+        T = self.horizon
+        peers = self.peers
+        window = max(2.0 * length, 1e-9)
+        until = min(T, start + window)
+        emitted: set[int] = set()
+        while True:
+            for peer in peers:
+                if peer.stop is None:
+                    peer.advance(until)
+            triggers = sorted((p.trigger_time, p.index) for p in peers
+                              if p.trigger_time is not None and p.index not in emitted)
+            # events up to `until` in time order: own triggers and deliveries
+            while True:
+                next_trigger = triggers[0] if triggers else (math.inf, -1)
+                next_delivery = self.network.peek_time()
+                now = min(next_trigger[0], next_delivery)
+                if now > until:
+                    break
+                if next_trigger[0] <= next_delivery:
+                    triggers.pop(0)
+                    emitted.add(next_trigger[1])
+                    self._run(peers[next_trigger[1]], now, None)
+                else:
+                    event = self.network.pop()
+                    if event is not None:
+                        self._run(peers[event.dst], event.time, event)
+            if all(p.stop is not None for p in peers):
+                break
+            if until >= T:
+                self._finish()
+                return None
+            window *= 2.0
+            until = min(T, until + window)
+        stops = [p.stop for p in peers]
+        end = max(stops)
+        if end >= T:
+            self._finish()
+            return None
+        # the counts exchange: no simulated time in the semantics; deliveries measure latency
+        last = end
+        while not all(p.synced for p in peers):
+            event = self.network.pop()
+            if event is None:
+                raise RuntimeError("gossip round stalled: a peer never received all counts")
+            last = max(last, event.time)
+            self._run(peers[event.dst], event.time, event)
+        self._drain()
+        for peer in peers:
+            peer.synchronize()
+            peer._new_epoch(peer.epoch)
+        first = peers[0]
+        self.log.agree &= all(
+            np.array_equal(p.policies[-1], first.policies[-1])
+            and np.array_equal(p.transitions, first.transitions)
+            and np.array_equal(p.reward_sums, first.reward_sums)
+            for p in peers
+        )
+        self.log.sync_times.append(end)
+        self.log.sync_samples.append(first.total)
+        self.log.round_latency.append(last - min(stops))
+        self.log.evi_iterations.append(peers[0].evi_iterations)
+        return end
+
+    def _run(self, peer: Peer, now: float, event) -> None:
+        if event is None:
+            peer.emit_trigger(now)
+        else:
+            peer.receive(event.src, event.message, now)
+        for dst, message in peer.outbox:
+            self.network.send(peer.index, dst, message, now)
+        peer.outbox.clear()
+
+    def _drain(self) -> None:
+        """Deliver what is still in flight of this epoch (forwarded copies, acks)."""
+        while True:
+            event = self.network.pop()
+            if event is None:
+                return
+            self._run(self.peers[event.dst], event.time, event)
+
+    def _finish(self) -> None:
+        """The run ends: peers not paused keep their steps up to the horizon."""
+        T = self.horizon
+        for peer in self.peers:
+            if peer.stop is None:
+                peer.advance(T)
+                # a request sent before the horizon counts even if no sync can follow it
+                if peer.cut(T) and peer.trigger_time < T:
+                    peer.sync_request()
+        self.log.reports = [peer.finish() for peer in self.peers]
+
+
+def simulate_gossip(mdp, *, agents, horizon, seed, durations, latency, n_checkpoints, gain,
+                    max_evi_iterations, topology, broadcast, faults):
+    """Run gossip mode (arguments validated) and wrap it as a SimulationResult."""
+    from actorrl.kernels.step import sampling_table
+    from actorrl.result import SimulationResult, checkpoint_times
+    from actorrl.runtime.agent import Environment
+    from actorrl.runtime.transport.base import Accounting
+
+    env = Environment(sampling_table(mdp.transitions),
+                      np.ascontiguousarray(mdp.rewards, dtype=np.float64),
+                      not mdp.deterministic_rewards, sampling_table(mdp.initial), gain)
+    speeds = durations.speeds_for(agents)
+    checkpoints = checkpoint_times(horizon, n_checkpoints)
+    parent, children = topology.spanning_tree(0)
+    peers = [
+        Peer(i, env, seed, durations.kind_code, float(speeds[i]), durations.sigma,
+             float(agents), 1.0, checkpoints, neighbors=topology.neighbors[i],
+             parent=parent[i], children=children[i], agents=agents, broadcast=broadcast,
+             max_evi_iterations=max_evi_iterations)
+        for i in range(agents)
+    ]
+    accounting = Accounting()
+    network = SimulatedNetwork(latency, faults, accounting)
+    log = GossipDriver(peers, topology, network, float(horizon)).run()
+    reports = log.reports
+    return SimulationResult(
+        algorithm="dist-ucrl", engine="actors", mode="gossip", agents=agents,
+        horizon=float(horizon), seed=seed, n_states=mdp.n_states, n_actions=mdp.n_actions,
+        optimal_gain=gain, checkpoints=checkpoints,
+        regret=np.array([r.regret for r in reports]),
+        pseudo_regret=np.array([r.pseudo_regret for r in reports]),
+        sync_times=np.array(log.sync_times),
+        sync_samples=np.array(log.sync_samples, dtype=np.int64),
+        policies=np.array(peers[0].policies, dtype=np.int64),
+        steps=np.array([r.steps for r in reports], dtype=np.int64),
+        triggers=np.array([r.triggers for r in reports], dtype=np.int64),
+        evi_iterations=np.array(log.evi_iterations, dtype=np.int64),
+        messages=dict(accounting.messages), bytes=dict(accounting.bytes),
+        wasted_steps=sum(r.wasted_steps for r in reports), speeds=speeds,
+        details={"topology": topology.name, "broadcast": broadcast,
+                 "round_latency": np.array(log.round_latency), "policies_agree": log.agree,
+                 **network.stats},
+    )
