@@ -4,9 +4,8 @@ from actorrl._numba_cache import configure as _configure_numba_cache
 
 _configure_numba_cache()
 
-from actorrl import envs, solve  # noqa: E402
+from actorrl import durations, envs, solve, topology  # noqa: E402  # noqa: E402
 from actorrl.result import SimulationResult  # noqa: E402
-from actorrl.runtime import durations, topology  # noqa: E402
 from actorrl.runtime.network import Faults  # noqa: E402
 from actorrl.simulate import ALGORITHMS, simulate  # noqa: E402
 

@@ -5,11 +5,11 @@ from __future__ import annotations
 import math
 import numbers
 
+from actorrl.durations import resolve as resolve_durations
 from actorrl.envs import TabularMDP
 from actorrl.learn.evi import DEFAULT_MAX_ITER
 from actorrl.learn.rules import ALGORITHM_RULES
 from actorrl.result import SimulationResult
-from actorrl.runtime.durations import resolve as resolve_durations
 from actorrl.solve import optimal_gain
 
 ALGORITHMS = tuple(ALGORITHM_RULES)
@@ -86,6 +86,11 @@ def simulate(
     if (isinstance(latency, bool) or not isinstance(latency, numbers.Real)
             or not (math.isfinite(latency) and latency >= 0)):
         raise ValueError(f"latency must be a finite number >= 0 (simulated time), got {latency!r}")
+    if latency and algorithm not in ("dist-ucrl", "ucrl2"):
+        raise ValueError(
+            f"latency delays dist-UCRL's pause broadcast; {algorithm!r} has no pause: "
+            "leave latency=0.0"
+        )
     if mode == "gossip":
         return _gossip(mdp, algorithm, agents, horizon, seed, durations, latency, engine,
                        trigger, topology, broadcast, faults, checkpoints, max_evi_iterations)
@@ -121,7 +126,7 @@ def _gossip(mdp, algorithm, agents, horizon, seed, durations, latency, engine, t
             topology, broadcast, faults, checkpoints, max_evi_iterations):
     from actorrl.runtime import gossip
     from actorrl.runtime.network import Faults
-    from actorrl.runtime.topology import resolve
+    from actorrl.topology import resolve
 
     if engine != "actors":
         raise ValueError("mode='gossip' runs on the actor runtime: use engine='actors'")
@@ -150,7 +155,7 @@ def _reference(mdp, algorithm, agents, horizon, seed, period, checkpoints, max_e
         mdp,
         algorithm=algorithm,
         agents=agents,
-        horizon=math.floor(horizon),
+        horizon=float(horizon),
         seed=seed,
         period=period or 0,
         n_checkpoints=checkpoints,

@@ -59,7 +59,8 @@ class Solution(NamedTuple):
     """The result of :func:`solve`."""
 
     gain: float
-    """Optimal average reward ``rho*`` (within ``tol / 2``)."""
+    """Optimal average reward ``rho*`` (exact when the greedy policy's Poisson equation
+    agrees with RVI within ``tol``, else within ``tol / 2``)."""
     bias: np.ndarray
     """``(S,)`` bias, a solution of the optimality equation with ``min = 0``."""
     policy: np.ndarray

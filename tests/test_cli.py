@@ -90,7 +90,7 @@ name = "fleet"
 [environment]
 kind = "riverswim"
 [run]
-algorithms = ["dist-ucrl", "mod-ucrl2"]
+algorithms = ["dist-ucrl"]
 agents = [3]
 seeds = 2
 horizon = 3000
@@ -112,7 +112,6 @@ def test_run_an_actors_scenario_with_speeds_and_latency(tmp_path: Path) -> None:
     rows = summary_rows(out)
     assert [(r["algorithm"], r["agents"], r["engine"], r["seeds"]) for r in rows] == [
         ("dist-ucrl", "3", "actors", "2"),
-        ("mod-ucrl2", "3", "actors", "2"),
     ]
     assert all(r["regret_ci95"] and float(r["horizon"]) == 3000.0 for r in rows)
     assert result.stdout.count("dist-ucrl") == 1 and "±" in result.stdout

@@ -40,7 +40,7 @@ MDP = riverswim(6)
         ({"engine": "actors", "trigger": "eager"}, "trigger must be one of"),
         ({"engine": "actors", "trigger": "speed-aware", "algorithm": "mod-ucrl2"},
          "variant of 'dist-ucrl'"),
-        ({"topology": "ring"}, "topology is only used by mode='gossip'"),
+        ({"topology": "ring"}, "only used by mode='gossip'"),
     ],
 )
 def test_bad_arguments_are_rejected_with_a_clear_message(kwargs, message):

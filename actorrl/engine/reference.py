@@ -176,15 +176,20 @@ def simulate_reference(
     *,
     algorithm: str,
     agents: int,
-    horizon: int,
+    horizon: float,
     seed: int,
     period: int,
     n_checkpoints: int,
     gain: float,
     max_evi_iterations: int,
 ) -> SimulationResult:
-    """Run the compiled lock-step kernel and wrap its arrays (arguments already validated)."""
-    checkpoints = checkpoint_times(horizon, n_checkpoints).astype(np.int64)
+    """Run the compiled lock-step kernel and wrap its arrays (arguments already validated).
+
+    With unit speeds the steps completed by simulated time ``horizon`` are its whole part.
+    """
+    times_checked = checkpoint_times(horizon, n_checkpoints)
+    checkpoints = np.floor(times_checked).astype(np.int64)  # steps done by each time
+    steps_total = int(horizon)
     regret, pseudo, policies, times, samples, iterations, triggers, messages = run_lockstep(
         sampling_table(mdp.transitions),
         np.ascontiguousarray(mdp.rewards, dtype=np.float64),
@@ -192,14 +197,14 @@ def simulate_reference(
         sampling_table(mdp.initial),
         gain,
         agents,
-        horizon,
+        steps_total,
         seed,
         ALGORITHM_RULES[algorithm],
         period,
         checkpoints,
         max_evi_iterations,
     )
-    steps = np.full(agents, horizon, dtype=np.int64)
+    steps = np.full(agents, steps_total, dtype=np.int64)
     return SimulationResult(
         algorithm=algorithm,
         engine="reference",
@@ -210,7 +215,7 @@ def simulate_reference(
         n_states=mdp.n_states,
         n_actions=mdp.n_actions,
         optimal_gain=gain,
-        checkpoints=checkpoints.astype(np.float64),
+        checkpoints=times_checked,
         regret=regret,
         pseudo_regret=pseudo,
         sync_times=times,

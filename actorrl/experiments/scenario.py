@@ -51,7 +51,7 @@ from typing import Any
 
 import msgspec
 
-from actorrl.runtime import durations
+from actorrl import durations
 from actorrl.simulate import ALGORITHMS, ENGINES, TRIGGERS
 
 ENVIRONMENTS: tuple[str, ...] = ("riverswim", "gridworld", "garnet")
@@ -405,6 +405,14 @@ def _check_run(run: RunConfig, source: str) -> None:
     if run.engine in LOCKSTEP_ENGINES:
         _check_lockstep(run, source)
     _check_speed_count(run, source)
+    without_pause = [a for a in run.algorithms if a not in ("dist-ucrl", "ucrl2")]
+    if run.latency and without_pause:
+        raise ScenarioError(
+            source,
+            "run.latency",
+            f"delays dist-UCRL's pause broadcast, but {without_pause[0]!r} has no pause: "
+            "put it in a scenario with latency = 0",
+        )
 
 
 def _check_speeds(speeds: tuple[float, ...] | SpeedsTable | None, source: str) -> None:

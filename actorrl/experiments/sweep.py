@@ -12,10 +12,10 @@ from typing import Any
 
 import msgspec
 
+from actorrl.durations import DurationModel
 from actorrl.experiments import plots, summary
 from actorrl.experiments.scenario import EnvironmentSpec, Scenario
 from actorrl.result import SimulationResult
-from actorrl.runtime.durations import DurationModel
 from actorrl.simulate import simulate
 
 OnDone = Callable[["RunSpec", SimulationResult], None]
@@ -27,7 +27,7 @@ class RunSpec:
 
     Plain, picklable data (runs are sent to worker processes): ``speeds`` is
     ``simulate``'s argument itself, ``None``, a tuple of per-agent speeds or a
-    :class:`~actorrl.runtime.durations.DurationModel` (a frozen dataclass).
+    :class:`~actorrl.durations.DurationModel` (a frozen dataclass).
     """
 
     environment: EnvironmentSpec

@@ -2,10 +2,11 @@
 
 Each epoch it broadcasts the policy, then lets the agents run tentative steps in windows
 of simulated time until the earliest triggering step ``tau*`` is known (optimistic
-run-ahead: the window grows geometrically from the last epoch's length). Every agent then
-keeps its steps completed by ``tau* + L`` (``L`` = 0 for the instant pause; an agent
-that triggers itself before that stops at its own trigger), uploads its counts, and the
-coordinator synchronises. No epoch starts at or after the horizon.
+run-ahead: the window starts at twice the last epoch's length and doubles). Every agent
+then keeps its steps completed by ``tau* + L`` (``L`` = 0 for the instant pause; an
+agent that triggers itself before that stops at its own trigger), uploads its counts,
+and the coordinator synchronises as soon as every agent has paused, at the latest stop.
+No epoch starts at or after the horizon.
 """
 
 from __future__ import annotations
@@ -107,14 +108,15 @@ class Coordinator:
                 window *= 2.0
                 until = min(T, until + window)
         stops = [min(triggers.get(i, math.inf), target) for i in range(self.agents)]
-        if not triggers or target >= T:
+        end = max(stops)  # every agent has paused: the sync happens now
+        if not triggers or end >= T:
             await self._finish(stops if triggers else [T] * self.agents)
             return None
         for stop in sorted(set(stops)):  # one broadcast per distinct stop
             receivers = [i for i in range(self.agents) if stops[i] == stop]
             await self.transport.broadcast(receivers, msg.Pause(self.epoch, stop))
         await self._collect_counts()
-        return target
+        return end
 
     async def _find_interleaved_cut(self, start: float, length: float) -> float | None:
         """One mod-UCRL2 epoch: the server checks after every agent-step, in order of

@@ -27,7 +27,7 @@ from actorrl.learn.synchronize import synchronize
 from actorrl.runtime import messages as msg
 from actorrl.runtime.agent import AgentCore
 from actorrl.runtime.network import SimulatedNetwork
-from actorrl.runtime.topology import Topology
+from actorrl.topology import Topology
 
 FLOOD = "flood"
 TREE = "spanning-tree"

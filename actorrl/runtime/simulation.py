@@ -6,12 +6,12 @@ import asyncio
 
 import numpy as np
 
+from actorrl.durations import DurationModel
 from actorrl.kernels.step import sampling_table
 from actorrl.result import SimulationResult, checkpoint_times
 from actorrl.runtime.agent import AgentActor, Environment
 from actorrl.runtime.clock import VirtualClock
 from actorrl.runtime.coordinator import Coordinator
-from actorrl.runtime.durations import DurationModel
 from actorrl.runtime.transport.queue import QueueTransport
 
 

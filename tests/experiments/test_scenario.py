@@ -137,7 +137,8 @@ def test_speed_table_maps_to_a_duration_model(table: str, model: durations.Durat
 
 
 def test_lognormal_sigma_default_is_filled_in_and_saved() -> None:
-    s = loads(ACTORS + 'latency = 0.5\n[run.speeds]\nmodel = "lognormal"\nvalues = [1, 2, 3]\n')
+    dist_only = ACTORS.replace('"dist-ucrl", "mod-ucrl2"', '"dist-ucrl"')
+    s = loads(dist_only + 'latency = 0.5\n[run.speeds]\nmodel = "lognormal"\nvalues = [1, 2, 3]\n')
     assert s.run.speeds == SpeedsTable(model="lognormal", sigma=0.5, values=(1.0, 2.0, 3.0))
     data = json.loads(json.dumps(s.to_dict()["run"]))  # as in scenario.json
     assert data["engine"] == "actors"
@@ -250,6 +251,8 @@ def test_to_dict_round_trips() -> None:
             r"^s\.toml: run\.latency: must be a finite number >= 0 \(simulated time\), got -1",
         ),
         (ACTORS + "latency = inf\n", r"run\.latency: must be a finite number >= 0 .*got inf"),
+        (ACTORS + "latency = 1\n", r"run\.latency: delays dist-UCRL's pause broadcast, but "
+         r"'mod-ucrl2' has no pause"),
         (ACTORS + "latency = nan\n", r"run\.latency: must be a finite number >= 0 .*got nan"),
         (ACTORS + 'latency = "1"\n', r"^s\.toml: run\.latency: expected float, got string$"),
         (

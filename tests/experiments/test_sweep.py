@@ -151,7 +151,7 @@ description = "heterogeneous fleet"
 kind = "riverswim"
 n_states = 6
 [run]
-algorithms = ["dist-ucrl", "mod-ucrl2"]
+algorithms = ["dist-ucrl"]
 agents = [2]
 seeds = 2
 horizon = 3000
@@ -204,9 +204,7 @@ def test_actors_sweep_with_lognormal_speeds_and_latency(
 ) -> None:
     scenario = loads(ACTORS)
     assert [(r.algorithm, r.agents, r.seed, r.engine) for r in fleet_results] == [
-        (algorithm, 2, seed, "actors")
-        for algorithm in ("dist-ucrl", "mod-ucrl2")
-        for seed in (0, 1)
+        ("dist-ucrl", 2, seed, "actors") for seed in (0, 1)
     ]
     # the speeds, the duration model and the latency reached simulate
     mdp = scenario.environment.build()
@@ -231,7 +229,6 @@ def test_actors_sweep_with_lognormal_speeds_and_latency(
         rows = list(csv.DictReader(handle))
     assert [(r["algorithm"], r["agents"], r["engine"], r["mode"], r["seeds"]) for r in rows] == [
         ("dist-ucrl", "2", "actors", "central", "2"),
-        ("mod-ucrl2", "2", "actors", "central", "2"),
     ]
     for row in rows:
         assert float(row["horizon"]) == 3000.0

@@ -35,8 +35,19 @@ class EventRun:
 
 
 def run(mdp, agents, horizon, seed, kind, speeds, sigma, checkpoints, gain, latency=0.0,
-        speed_aware=False, period=None, server_trigger=False) -> EventRun:
-    """``server_trigger``: mod-UCRL2 (the server's doubling rule after every agent-step)."""
+        speed_aware=False, period=None, server_trigger=False, hops=None) -> EventRun:
+    """``server_trigger``: mod-UCRL2 (the server's doubling rule after every agent-step).
+
+    A pause from a trigger of agent ``o`` reaches agent ``p`` ``latency`` later (central
+    broadcast), or ``hops[o][p] * latency`` later when a hop-distance matrix is given
+    (gossip); every agent stops at the first pause to reach it or at its own trigger.
+    """
+
+    def delay(o, p):
+        if o == p:
+            return 0.0
+        return latency if hops is None else hops[o][p] * latency
+
     n_states, n_actions = mdp.n_states, mdp.n_actions
     counts = np.zeros((n_states, n_actions, n_states), dtype=np.int64)
     reward_sums = np.zeros((n_states, n_actions))
@@ -57,14 +68,14 @@ def run(mdp, agents, horizon, seed, kind, speeds, sigma, checkpoints, gain, late
         out.policies.append([int(a) for a in policy])
         start = counts.sum(axis=2)
         epoch_visits = np.zeros((agents, n_states, n_actions), dtype=np.int64)
-        limit = horizon if period is None else min(horizon, sync_time + period)
-        tau = None
+        end = horizon if period is None else min(horizon, sync_time + period)
+        limit = [end] * agents  # each agent's stop: its own trigger or the first pause
         stopped = set()
         heap = [(next_time(i), i) for i in range(agents)]
         heapq.heapify(heap)
         while heap:
             t, i = heapq.heappop(heap)
-            if t > limit or i in stopped:
+            if t > limit[i] or i in stopped:
                 continue
             s = state[i]
             a = int(policy[s])
@@ -98,21 +109,15 @@ def run(mdp, agents, horizon, seed, kind, speeds, sigma, checkpoints, gain, late
                     stopped.add(i)
                     if t < horizon:
                         out.triggers[i] += 1
-                    if tau is None:
-                        tau = t
-                        limit = min(horizon, t + latency)
+                    for p in range(agents):
+                        limit[p] = min(limit[p], t + delay(i, p))
                     continue
             heapq.heappush(heap, (next_time(i), i))
         if server_trigger:
             break
-        if period is not None:
-            sync_time = limit
-            if limit >= horizon:
-                break
-            continue
-        if tau is None or tau + latency >= horizon:
+        sync_time = max(limit)
+        if sync_time >= horizon:
             break
-        sync_time = tau + latency
     out.steps = step[:]
     regret = np.empty((agents, len(checkpoints)))
     for i in range(agents):

@@ -81,3 +81,12 @@ def test_the_event_loop_does_not_change_the_result(monkeypatch):
     plain = actorrl.simulate(mdp, **kwargs)
     assert_same_trajectory(fast, plain)
     assert fast.bytes == plain.bytes
+
+
+def test_a_fractional_horizon_means_the_same_to_both_engines():
+    mdp = ENVIRONMENTS["riverswim6"]
+    ref = actorrl.simulate(mdp, agents=3, horizon=1000.9, seed=1)
+    act = actorrl.simulate(mdp, agents=3, horizon=1000.9, seed=1, engine="actors")
+    assert ref.horizon == act.horizon == 1000.9 and ref.checkpoints[-1] == 1000.9
+    assert_same_trajectory(ref, act)
+    np.testing.assert_array_equal(ref.steps, [1000] * 3)

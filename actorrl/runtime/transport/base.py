@@ -1,6 +1,6 @@
 """The transport interface and its message accounting.
 
-Agents and the coordinator only ever call these four coroutines, so a transport (asyncio
+Agents and the coordinator only ever call these coroutines, so a transport (asyncio
 queues in one process, HTTP between processes) plugs in without touching their logic.
 Every message sent is counted by kind with the byte size of its wire encoding.
 """
