@@ -236,7 +236,7 @@ def test_actors_sweep_with_lognormal_speeds_and_latency(
         assert float(row["sync_rounds_mean"]) >= 1 and float(row["messages_mean"]) > 0
     with (tmp_path / "runs.csv").open() as handle:
         runs = list(csv.DictReader(handle))
-    assert len(runs) == 4 and {r["engine"] for r in runs} == {"actors"}
+    assert len(runs) == 2 and {r["engine"] for r in runs} == {"actors"}
     saved = json.loads((tmp_path / "scenario.json").read_text())["run"]
     assert saved["engine"] == "actors" and saved["latency"] == 0.5
     assert saved["trigger"] == "paper"
