@@ -140,11 +140,28 @@ def _gossip(mdp, algorithm, agents, horizon, seed, durations, latency, engine, t
         faults = Faults()
     elif not isinstance(faults, Faults):
         raise ValueError(f"faults must be an actorrl.Faults, got {faults!r}")
+    graph = resolve(topology, agents, seed)
+    if faults.crashes:
+        crashed = {peer for peer, _ in faults.crashes}
+        if max(crashed) >= agents:
+            raise ValueError(f"faults.crashes names peer {max(crashed)}, but there are only "
+                             f"{agents} peers (0..{agents - 1})")
+        if broadcast != gossip.FLOOD:
+            raise ValueError("crash faults need broadcast='flood' (a spanning tree would "
+                             "have to be rebuilt around the dead peer)")
+        if len(crashed) >= agents:
+            raise ValueError("faults.crashes stops every peer: leave at least one alive")
+        parts = graph.components_without(crashed)
+        if len(parts) > 1:
+            raise ValueError(
+                f"the peers left after the crashes {sorted(crashed)} would not be connected: "
+                f"components {'; '.join(map(str, parts))}; crash other peers or add edges"
+            )
     return gossip.simulate_gossip(
         mdp, agents=agents, horizon=float(horizon), seed=seed, durations=durations,
         latency=float(latency), n_checkpoints=checkpoints, gain=optimal_gain(mdp),
-        max_evi_iterations=max_evi_iterations, topology=resolve(topology, agents, seed),
-        broadcast=broadcast, faults=faults,
+        max_evi_iterations=max_evi_iterations, topology=graph, broadcast=broadcast,
+        faults=faults,
     )
 
 

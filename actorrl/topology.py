@@ -71,6 +71,26 @@ class Topology:
                 out.append(sorted(comp))
         return out
 
+    def components_without(self, removed: set[int]) -> list[list[int]]:
+        """Connected components of the peers left when ``removed`` are taken out."""
+        left = [i for i in range(self.n) if i not in removed]
+        seen = set(removed)
+        out = []
+        for start in left:
+            if start in seen:
+                continue
+            comp, queue = [], deque([start])
+            seen.add(start)
+            while queue:
+                u = queue.popleft()
+                comp.append(u)
+                for v in self.neighbors[u]:
+                    if v not in seen:
+                        seen.add(v)
+                        queue.append(v)
+            out.append(sorted(comp))
+        return out
+
     def hops(self) -> np.ndarray:
         """``(n, n)`` hop distances (breadth-first search from every peer)."""
         dist = np.full((self.n, self.n), -1, dtype=np.int64)

@@ -65,6 +65,8 @@ class Peer(AgentCore):
         self.total = 0
         self.policies: list[np.ndarray] = []
         self.outbox: list[tuple[int, msg.Message]] = []
+        self.members = set(range(agents))  # the peers this one believes alive
+        self.alive = True
         self._new_epoch(0)
 
     # -- epoch state ------------------------------------------------------------------------
@@ -75,6 +77,27 @@ class Peer(AgentCore):
         self.up: dict[int, msg.Message] = {}
         self.synced = False
         self.sync_epoch = epoch
+
+    def crash(self, now: float) -> None:
+        """Stop for good at ``now``: steps after it never happen, nothing is sent again."""
+        if self.stop is None:
+            self.cut(now)
+            self.stop = now
+        self.alive = False
+        self.outbox.clear()
+
+    def declare_dead(self, dead: set[int]) -> None:
+        """Peers whose counts never came are out: the fleet goes on with the others."""
+        self.members -= dead
+        self.agents = len(self.members)
+        self.trigger_scale = float(self.agents)
+        self._complete()
+
+    def _complete(self) -> None:
+        if not self.synced and self.stop is not None and self.members <= set(self.deltas):
+            for origin in sorted(self.deltas):
+                self._merge(self.deltas[origin])
+            self.synced = True
 
     def synchronize(self) -> None:
         """Run SYNCHRONIZE on the aggregated data and start the next epoch."""
@@ -117,10 +140,7 @@ class Peer(AgentCore):
         elif isinstance(message, msg.Counts):
             self.deltas[message.agent] = message
             self._forward(message, exclude=src)
-            if len(self.deltas) == self.agents:
-                for delta in self.deltas.values():
-                    self._merge(delta)
-                self.synced = True
+            self._complete()
         elif isinstance(message, Aggregate):
             if message.down:
                 self._merge(message)
@@ -144,10 +164,7 @@ class Peer(AgentCore):
             self.deltas[self.index] = own
             self.seen.add(_identity(own))
             self._forward(own)
-            if len(self.deltas) == self.agents:
-                for delta in self.deltas.values():
-                    self._merge(delta)
-                self.synced = True
+            self._complete()
 
     def _convergecast(self) -> None:
         if self.stop is None or len(self.up) < len(self.children):
@@ -202,6 +219,7 @@ class GossipLog:
     evi_iterations: list[int] = field(default_factory=list)
     agree: bool = True
     reports: list[msg.Report] = field(default_factory=list)
+    failures: list[dict] = field(default_factory=list)
 
 
 class GossipDriver:
@@ -213,6 +231,7 @@ class GossipDriver:
         self.topology = topology
         self.network = network
         self.horizon = horizon
+        self.crash_at = dict(network.faults.crashes)
         self.log = GossipLog()
 
     def run(self) -> GossipLog:
@@ -238,20 +257,26 @@ class GossipDriver:
         while True:
             for peer in peers:
                 if peer.stop is None:
-                    peer.advance(until)
-            triggers = sorted((p.trigger_time, p.index) for p in peers
-                              if p.trigger_time is not None and p.index not in emitted)
-            # events up to `until` in time order: own triggers and deliveries
+                    peer.advance(min(until, self.crash_at.get(peer.index, math.inf)))
+            # own triggers and crashes (a trigger first at a tie), then deliveries
+            local = sorted(
+                [(p.trigger_time, 0, p.index) for p in peers
+                 if p.trigger_time is not None and p.index not in emitted]
+                + [(t, 1, i) for i, t in self.crash_at.items()
+                   if peers[i].alive and t <= until]
+            )
             while True:
-                next_trigger = triggers[0] if triggers else (math.inf, -1)
-                next_delivery = self.network.peek_time()
-                now = min(next_trigger[0], next_delivery)
+                head = local[0] if local else (math.inf, 0, -1)
+                now = min(head[0], self.network.peek_time())
                 if now > until:
                     break
-                if next_trigger[0] <= next_delivery:
-                    triggers.pop(0)
-                    emitted.add(next_trigger[1])
-                    self._run(peers[next_trigger[1]], now, None)
+                if head[0] <= self.network.peek_time():
+                    local.pop(0)
+                    if head[1] == 0:
+                        emitted.add(head[2])
+                        self._run(peers[head[2]], now, None)
+                    else:
+                        self._crash(peers[head[2]], now)
                 else:
                     event = self.network.pop()
                     if event is not None:
@@ -263,37 +288,59 @@ class GossipDriver:
                 return None
             window *= 2.0
             until = min(T, until + window)
-        stops = [p.stop for p in peers]
+        live = [p for p in peers if p.alive]
+        stops = [p.stop for p in live]
         end = max(stops)
         if end >= T:
             self._finish()
             return None
         # the counts exchange: no simulated time in the semantics; deliveries measure latency
         last = end
-        while not all(p.synced for p in peers):
+        while not all(p.synced for p in live):
             event = self.network.pop()
             if event is None:
-                raise RuntimeError("gossip round stalled: a peer never received all counts")
+                last = self._detect_failures(live, last)
+                continue
             last = max(last, event.time)
             self._run(peers[event.dst], event.time, event)
         self._drain()
-        for peer in peers:
+        for peer in live:
             peer.synchronize()
             peer._new_epoch(peer.epoch)
-        first = peers[0]
+        first = live[0]
         self.log.agree &= all(
             np.array_equal(p.policies[-1], first.policies[-1])
             and np.array_equal(p.transitions, first.transitions)
             and np.array_equal(p.reward_sums, first.reward_sums)
-            for p in peers
+            for p in live
         )
         self.log.sync_times.append(end)
         self.log.sync_samples.append(first.total)
         self.log.round_latency.append(last - min(stops))
-        self.log.evi_iterations.append(peers[0].evi_iterations)
+        self.log.evi_iterations.append(first.evi_iterations)
         return end
 
+    def _crash(self, peer: Peer, now: float) -> None:
+        peer.crash(now)
+        self.network.dead.add(peer.index)
+
+    def _detect_failures(self, live: list[Peer], last: float) -> float:
+        """Nothing more is in flight and some counts never came: their senders are dead."""
+        missing = set().union(*(p.members - set(p.deltas) for p in live if not p.synced))
+        if not missing or any(i in missing for i in (p.index for p in live)):
+            raise RuntimeError("gossip round stalled: a live peer's counts never arrived")
+        detected = last + self.network.faults.peer_timeout
+        for peer in live:
+            peer.declare_dead(missing)
+        for i in sorted(missing):
+            self.log.failures.append({"peer": i, "crashed_at": self.crash_at.get(i),
+                                      "detected_at": detected,
+                                      "epoch": live[0].epoch})
+        return detected
+
     def _run(self, peer: Peer, now: float, event) -> None:
+        if not peer.alive:
+            return
         if event is None:
             peer.emit_trigger(now)
         else:
@@ -314,6 +361,9 @@ class GossipDriver:
         """The run ends: peers not paused keep their steps up to the horizon."""
         T = self.horizon
         for peer in self.peers:
+            if peer.stop is None and peer.index in self.crash_at:
+                peer.advance(self.crash_at[peer.index])
+                self._crash(peer, self.crash_at[peer.index])
             if peer.stop is None:
                 peer.advance(T)
                 # a request sent before the horizon counts even if no sync can follow it
@@ -363,5 +413,5 @@ def simulate_gossip(mdp, *, agents, horizon, seed, durations, latency, n_checkpo
         wasted_steps=sum(r.wasted_steps for r in reports), speeds=speeds,
         details={"topology": topology.name, "broadcast": broadcast,
                  "round_latency": np.array(log.round_latency), "policies_agree": log.agree,
-                 **network.stats},
+                 "failures": log.failures, **network.stats},
     )

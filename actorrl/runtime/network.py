@@ -22,13 +22,20 @@ from actorrl.runtime.transport.base import Accounting
 
 @dataclass(frozen=True)
 class Faults:
-    """Seeded message faults of a gossip network (all zero: a perfect network)."""
+    """Seeded faults of a gossip network (the defaults: a perfect network).
+
+    ``crashes`` lists ``(peer, time)``: the peer stops for good at that simulated time
+    (no more steps, messages or forwarding); the others detect it by ``peer_timeout``
+    when its counts never come, and carry on without it.
+    """
 
     loss: float = 0.0
     duplicate: float = 0.0
     jitter: float = 0.0
     retransmit_after: float = 1.0
     seed: int = 0
+    crashes: tuple[tuple[int, float], ...] = ()
+    peer_timeout: float = 10.0
 
     def __post_init__(self) -> None:
         for name in ("loss", "duplicate"):
@@ -41,6 +48,16 @@ class Faults:
             raise ValueError(
                 f"faults.retransmit_after must be > 0, got {self.retransmit_after!r}"
             )
+        if not (math.isfinite(self.peer_timeout) and self.peer_timeout > 0):
+            raise ValueError(f"faults.peer_timeout must be > 0, got {self.peer_timeout!r}")
+        crashes = tuple((int(p), float(t)) for p, t in self.crashes)
+        for peer, time in crashes:
+            if peer < 0 or not (math.isfinite(time) and time >= 0):
+                raise ValueError(f"faults.crashes entry ({peer}, {time}) needs a peer index "
+                                 ">= 0 and a simulated time >= 0")
+        if len({p for p, _ in crashes}) != len(crashes):
+            raise ValueError("faults.crashes names a peer twice: a peer crashes once")
+        object.__setattr__(self, "crashes", crashes)
 
     @property
     def reliable(self) -> bool:
@@ -78,6 +95,7 @@ class SimulatedNetwork:
         self.next_link_id = 0
         self.unacked: dict[int, tuple[int, int, msg.Message]] = {}
         self.delivered: set[int] = set()
+        self.dead: set[int] = set()
         self.stats = {"transmissions": 0, "retransmissions": 0, "lost": 0, "duplicated": 0}
 
     def send(self, src: int, dst: int, message: msg.Message, now: float) -> None:
@@ -94,12 +112,16 @@ class SimulatedNetwork:
         while self.queue:
             event = heapq.heappop(self.queue)
             if event.dst < 0:  # a retransmission timer of link_id
+                if event.link_id in self.unacked and self.unacked[event.link_id][1] in self.dead:
+                    del self.unacked[event.link_id]  # the link layer gives up on a dead peer
                 if event.link_id in self.unacked:
                     src, dst, message = self.unacked[event.link_id]
                     self.stats["retransmissions"] += 1
                     self._transmit(src, dst, event.link_id, message, event.time)
                     self._schedule_retransmission(event.link_id, event.time)
                 continue
+            if event.dst in self.dead:
+                continue  # a crashed peer receives nothing (and acks nothing)
             if isinstance(event.message, Ack):
                 self.unacked.pop(event.message.link_id, None)
                 continue
