@@ -212,8 +212,10 @@ def resolve(spec: object, n: int, seed: int = 0) -> Topology:
     if isinstance(spec, str):
         builders = {"complete": complete, "ring": ring, "line": line, "star": star,
                     "grid": grid, "erdos-renyi": lambda k: erdos_renyi(k, seed=seed),
-                    "random-regular": lambda k: random_regular(k, 3 if k > 3 else k - 1,
-                                                               seed=seed)}
+                    "random-regular": lambda k: (
+                        random_regular(k, _default_degree(k), seed=seed) if k > 1
+                        else Topology(k, (), "random-regular")
+                    )}
         if spec not in builders:
             raise ValueError(f"topology must be one of {', '.join(NAMES)}, an edge list or "
                              f"a Topology; got {spec!r}")
@@ -221,6 +223,13 @@ def resolve(spec: object, n: int, seed: int = 0) -> Topology:
     if isinstance(spec, Sequence | np.ndarray):
         return from_edges(n, spec)
     raise ValueError(f"topology must be a name, an edge list or a Topology; got {spec!r}")
+
+
+def _default_degree(n: int) -> int:
+    """3, or 4 where ``3 n`` is odd, or ``n - 1`` for tiny graphs (then complete)."""
+    if n <= 4:
+        return n - 1
+    return 3 if n % 2 == 0 else 4
 
 
 def _connected(n: int, edges: Iterable[tuple[int, int]]) -> bool:

@@ -197,6 +197,18 @@ class Peer(AgentCore):
             self.outbox.append((v, message))
 
 
+def _digest(peer: Peer) -> str:
+    """A fingerprint of everything a peer learnt: its policies and aggregated counts."""
+    import hashlib
+
+    h = hashlib.sha256()
+    for policy in peer.policies:
+        h.update(np.ascontiguousarray(policy).tobytes())
+    h.update(peer.transitions.tobytes())
+    h.update(peer.reward_sums.tobytes())
+    return h.hexdigest()
+
+
 def _identity(message: msg.Message) -> tuple[int, int, str]:
     origin = getattr(message, "agent", None)
     if origin is None:
@@ -413,5 +425,6 @@ def simulate_gossip(mdp, *, agents, horizon, seed, durations, latency, n_checkpo
         wasted_steps=sum(r.wasted_steps for r in reports), speeds=speeds,
         details={"topology": topology.name, "broadcast": broadcast,
                  "round_latency": np.array(log.round_latency), "policies_agree": log.agree,
-                 "failures": log.failures, **network.stats},
+                 "failures": log.failures,
+                 "peer_digests": [_digest(p) for p in peers], **network.stats},
     )
