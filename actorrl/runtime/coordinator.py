@@ -11,6 +11,7 @@ No epoch starts at or after the horizon.
 
 from __future__ import annotations
 
+import asyncio
 import math
 from dataclasses import dataclass, field
 
@@ -31,6 +32,7 @@ class SyncLog:
     policies: list[np.ndarray] = field(default_factory=list)
     evi_iterations: list[int] = field(default_factory=list)
     reports: list[msg.Report] = field(default_factory=list)
+    lost: list[dict] = field(default_factory=list)
 
 
 class Coordinator:
@@ -48,9 +50,11 @@ class Coordinator:
         period: float | None = None,
         interleaved: bool = False,
         max_evi_iterations: int = 100_000,
+        agent_timeout: float | None = None,
     ) -> None:
         self.agents = agents
-        self.everyone = list(range(agents))
+        self.everyone = list(range(agents))  # the live agents
+        self.agent_timeout = agent_timeout
         self.horizon = horizon
         self.transport = transport
         self.latency = latency
@@ -88,16 +92,15 @@ class Coordinator:
         triggers: dict[int, float] = {}
         window = max(2.0 * length, 1e-9)
         until = min(T, start + window)
-        active = list(range(self.agents))
+        active = list(self.everyone)
         while True:
             await self.transport.broadcast(active, msg.Advance(self.epoch, until))
-            for _ in active:
-                progress = await self.transport.coordinator_inbox()
+            for progress in await self._gather(active, msg.Progress):
                 if progress.trigger is not None:
                     triggers[progress.agent] = progress.trigger
             if triggers:
                 target = min(T, min(triggers.values()) + self.latency)
-                active = [i for i in range(self.agents) if i not in triggers and until < target]
+                active = [i for i in self.everyone if i not in triggers and until < target]
                 if not active:
                     break
                 until = target
@@ -107,16 +110,57 @@ class Coordinator:
             else:
                 window *= 2.0
                 until = min(T, until + window)
-        stops = [min(triggers.get(i, math.inf), target) for i in range(self.agents)]
-        end = max(stops)  # every agent has paused: the sync happens now
+        stops = {i: min(triggers.get(i, math.inf), target) for i in self.everyone}
+        end = max(stops.values())  # every agent has paused: the sync happens now
         if not triggers or end >= T:
-            await self._finish(stops if triggers else [T] * self.agents)
+            await self._finish(stops if triggers else dict.fromkeys(self.everyone, T))
             return None
-        for stop in sorted(set(stops)):  # one broadcast per distinct stop
-            receivers = [i for i in range(self.agents) if stops[i] == stop]
+        for stop in sorted(set(stops.values())):  # one broadcast per distinct stop
+            receivers = [i for i in self.everyone if stops[i] == stop]
             await self.transport.broadcast(receivers, msg.Pause(self.epoch, stop))
         await self._collect_counts()
         return end
+
+    async def _gather(self, agents: list[int], kind: type) -> list[msg.Message]:
+        """One message of ``kind`` from each of ``agents`` (others are handled on the way).
+
+        With an ``agent_timeout`` (wall-clock seconds), agents silent for that long are
+        declared lost: they leave the fleet and the run goes on without them.
+        """
+        waiting = set(agents)
+        got: list[msg.Message] = []
+        while waiting:
+            try:
+                if self.agent_timeout is None:
+                    message = await self.transport.coordinator_inbox()
+                else:
+                    message = await asyncio.wait_for(self.transport.coordinator_inbox(),
+                                                     self.agent_timeout)
+            except TimeoutError:
+                self._lose(waiting)
+                break
+            if isinstance(message, kind) and message.agent in waiting:
+                waiting.discard(message.agent)
+                got.append(message)
+            else:
+                self._absorb(message)
+        return got
+
+    def _absorb(self, message: msg.Message) -> None:
+        """A message that is not the one awaited (requests and counts ride along)."""
+        if isinstance(message, msg.Counts):
+            self._add(message)
+
+    def _add(self, counts: msg.Counts) -> None:
+        msg.add_counts(counts, self.transitions, self.reward_sums)
+        self.total += counts.steps
+
+    def _lose(self, agents: set[int]) -> None:
+        for i in sorted(agents):
+            self.everyone.remove(i)
+            self.log.lost.append({"agent": i, "epoch": self.epoch})
+        if not self.everyone:
+            raise RuntimeError("every agent was lost: the run cannot go on")
 
     async def _find_interleaved_cut(self, start: float, length: float) -> float | None:
         """One mod-UCRL2 epoch: the server checks after every agent-step, in order of
@@ -128,8 +172,8 @@ class Coordinator:
         until = min(T, start + window)
         while True:
             await self.transport.broadcast(self.everyone, msg.Advance(self.epoch, until))
-            reports = sorted([await self.transport.coordinator_inbox()
-                              for _ in self.everyone], key=lambda p: p.agent)
+            reports = sorted(await self._gather(self.everyone, msg.Progress),
+                             key=lambda p: p.agent)
             times = np.concatenate([np.asarray(p.times, dtype=np.float64) for p in reports])
             pairs = np.concatenate(
                 [np.asarray(p.pairs, dtype=np.int64).reshape(-1, 2) for p in reports]
@@ -140,7 +184,7 @@ class Coordinator:
             if k >= 0:
                 break
             if until >= T:
-                await self._finish([T] * self.agents)
+                await self._finish(dict.fromkeys(self.everyone, T))
                 return None
             window *= 2.0
             until = min(T, until + window)
@@ -157,36 +201,26 @@ class Coordinator:
         boundary = start + self.period
         if boundary >= self.horizon:
             await self.transport.broadcast(self.everyone, msg.Advance(self.epoch, self.horizon))
-            for _ in range(self.agents):
-                await self.transport.coordinator_inbox()
-            await self._finish([self.horizon] * self.agents)
+            await self._gather(self.everyone, msg.Progress)
+            await self._finish(dict.fromkeys(self.everyone, self.horizon))
             return None
         await self.transport.broadcast(self.everyone, msg.Advance(self.epoch, boundary, True))
         await self._collect_counts()
         return boundary
 
     async def _collect_counts(self) -> None:
-        received = 0
-        while received < self.agents:
-            message = await self.transport.coordinator_inbox()
-            if isinstance(message, msg.Counts):
-                msg.add_counts(message, self.transitions, self.reward_sums)
-                self.total += message.steps
-                received += 1
+        for counts in await self._gather(list(self.everyone), msg.Counts):
+            self._add(counts)
 
-    async def _finish(self, stops: list[float]) -> None:
-        for i in range(self.agents):
+    async def _finish(self, stops: dict[int, float]) -> None:
+        for i in self.everyone:
             await self.transport.to_agent(i, msg.Finish(stops[i], self.horizon))
-        reports: dict[int, msg.Report] = {}
-        while len(reports) < self.agents:
-            message = await self.transport.coordinator_inbox()
-            if isinstance(message, msg.Report):
-                reports[message.agent] = message
-        self.log.reports = [reports[i] for i in range(self.agents)]
+        reports = await self._gather(list(self.everyone), msg.Report)
+        self.log.reports = sorted(reports, key=lambda r: r.agent)
 
     async def _synchronize(self, time: float) -> None:
         policy, iterations = synchronize(
-            self.transitions, self.reward_sums, self.agents, float(self.total),
+            self.transitions, self.reward_sums, len(self.everyone), float(self.total),
             self.max_evi_iterations,
         )
         self.epoch = len(self.log.times)
