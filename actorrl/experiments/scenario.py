@@ -35,6 +35,26 @@ The actors engine also takes heterogeneous speeds, a broadcast latency and a tri
     sigma = 0.5            # lognormal only, default 0.5
     values = [1.0, 2.0, 0.5]   # per-agent speeds; default all 1
 
+Gossip mode (peer-to-peer dist-UCRL with no coordinator) runs on the actors engine; the
+topology is a name, an explicit edge list, or an array of names and edge lists that adds
+a sweep axis (algorithms x agents x topologies x seeds)::
+
+    [run]
+    engine = "actors"
+    mode = "gossip"        # "central" (default) | "gossip"
+    topology = ["ring", "grid", [[0, 1], [1, 2], [2, 3], [3, 0]]]   # default "complete"
+    broadcast = "flood"    # "flood" (default) | "spanning-tree"
+    latency = 0.5          # per hop in gossip mode
+
+    [run.faults]           # seeded network faults (actorrl.Faults); default: none
+    loss = 0.05
+    duplicate = 0.0
+    jitter = 0.5
+    retransmit_after = 1.0
+    seed = 0
+    crashes = [[2, 800.0]] # [peer, simulated time]: needs broadcast = "flood"
+    peer_timeout = 10.0
+
 Every problem is reported as a :class:`ScenarioError` naming the file, the key path
 (``run.agents[1]``), what is wrong and, where it helps, the allowed values. Loading a
 scenario builds its environment once (to check the parameters) and writes nothing.
@@ -42,6 +62,7 @@ scenario builds its environment once (to check the parameters) and writes nothin
 
 from __future__ import annotations
 
+import dataclasses
 import inspect
 import math
 import re
@@ -52,7 +73,10 @@ from typing import Any
 import msgspec
 
 from actorrl import durations
-from actorrl.simulate import ALGORITHMS, ENGINES, TRIGGERS
+from actorrl import topology as topologies
+from actorrl.runtime.gossip import BROADCASTS, FLOOD
+from actorrl.runtime.network import Faults
+from actorrl.simulate import ALGORITHMS, ENGINES, MODES, TRIGGERS
 
 ENVIRONMENTS: tuple[str, ...] = ("riverswim", "gridworld", "garnet")
 SINGLE_AGENT: frozenset[str] = frozenset({"ucrl2"})
@@ -60,6 +84,17 @@ SPEED_MODELS: tuple[str, ...] = tuple(durations.KINDS)
 LOCKSTEP_ENGINES: frozenset[str] = frozenset({"reference"})
 SPEED_AWARE_ALGORITHMS: frozenset[str] = frozenset({"dist-ucrl"})
 DEFAULT_SIGMA: float = inspect.signature(durations.lognormal).parameters["sigma"].default
+GOSSIP = "gossip"
+GOSSIP_ENGINE = "actors"
+GOSSIP_ALGORITHMS: tuple[str, ...] = ("dist-ucrl", "ucrl2")
+DEFAULT_TOPOLOGY = "complete"
+TOPOLOGIES: tuple[str, ...] = topologies.NAMES
+RANDOM_TOPOLOGIES: frozenset[str] = frozenset({"erdos-renyi", "random-regular"})
+_FAULT_DEFAULTS: dict[str, Any] = {f.name: f.default for f in dataclasses.fields(Faults)}
+
+Edges = tuple[tuple[int, int], ...]
+TopologySpec = str | Edges
+"""One topology of a sweep: a name of :data:`actorrl.topology.NAMES` or an edge list."""
 
 
 class ScenarioError(ValueError):
@@ -119,8 +154,34 @@ class SpeedsTable(msgspec.Struct, frozen=True, forbid_unknown_fields=True, kw_on
         raise ValueError(f"unknown speed model {self.model!r}; allowed: {', '.join(SPEED_MODELS)}")
 
 
+class FaultsTable(msgspec.Struct, frozen=True, forbid_unknown_fields=True, kw_only=True):
+    """The ``[run.faults]`` table: the seeded network faults of gossip mode.
+
+    The keys and defaults are those of :class:`actorrl.Faults`; ``crashes`` lists
+    ``[peer, time]`` pairs.
+    """
+
+    loss: float = _FAULT_DEFAULTS["loss"]
+    duplicate: float = _FAULT_DEFAULTS["duplicate"]
+    jitter: float = _FAULT_DEFAULTS["jitter"]
+    retransmit_after: float = _FAULT_DEFAULTS["retransmit_after"]
+    seed: int = _FAULT_DEFAULTS["seed"]
+    crashes: tuple[tuple[int, float], ...] = _FAULT_DEFAULTS["crashes"]
+    peer_timeout: float = _FAULT_DEFAULTS["peer_timeout"]
+
+    def to_faults(self) -> Faults:
+        """The :class:`actorrl.Faults` this table describes."""
+        return Faults(**msgspec.structs.asdict(self))
+
+
 class RunConfig(msgspec.Struct, frozen=True, forbid_unknown_fields=True, kw_only=True):
-    """The ``[run]`` table: the axes of the sweep and the settings shared by every run."""
+    """The ``[run]`` table: the axes of the sweep and the settings shared by every run.
+
+    ``topology`` is kept as written but normalised to tuples: a name, an edge list
+    ``((u, v), ...)`` or a tuple of those (a sweep axis); see :attr:`topology_values`.
+    ``topology`` and ``broadcast`` are filled in (``"complete"``, ``"flood"``) at load
+    time in gossip mode and stay ``None`` in central mode.
+    """
 
     algorithms: tuple[str, ...]
     horizon: int | float
@@ -132,6 +193,10 @@ class RunConfig(msgspec.Struct, frozen=True, forbid_unknown_fields=True, kw_only
     trigger: str = "paper"
     period: int | None = None
     checkpoints: int | None = None
+    mode: str = "central"
+    topology: str | tuple[Any, ...] | None = None
+    broadcast: str | None = None
+    faults: FaultsTable | None = None
 
     @property
     def seed_values(self) -> tuple[int, ...]:
@@ -152,6 +217,20 @@ class RunConfig(msgspec.Struct, frozen=True, forbid_unknown_fields=True, kw_only
         if isinstance(self.speeds, SpeedsTable):
             return self.speeds.duration_model()
         return self.speeds
+
+    @property
+    def topology_values(self) -> tuple[TopologySpec | None, ...]:
+        """The topologies to sweep over: ``(None,)`` in central mode, else one or more
+        names or edge lists (``"complete"`` when none is given)."""
+        if self.mode != GOSSIP:
+            return (None,)
+        if self.topology is None:
+            return (DEFAULT_TOPOLOGY,)
+        return tuple(spec for spec, _ in _topology_entries(self.topology, "<run>"))
+
+    def faults_argument(self) -> Faults | None:
+        """``actorrl.simulate``'s ``faults`` argument: an :class:`actorrl.Faults` or ``None``."""
+        return None if self.faults is None else self.faults.to_faults()
 
 
 class OutputConfig(msgspec.Struct, frozen=True, forbid_unknown_fields=True, kw_only=True):
@@ -174,6 +253,7 @@ _TABLES: dict[str, type[msgspec.Struct]] = {
     "": _ScenarioFile,
     "run": RunConfig,
     "run.speeds": SpeedsTable,
+    "run.faults": FaultsTable,
     "output": OutputConfig,
 }
 
@@ -240,6 +320,8 @@ def loads(text: str, *, source: str = "<scenario>", default_name: str = "scenari
         raise ScenarioError(source, "name", "must not be empty")
     environment = _check_environment(raw.environment, source)
     run = msgspec.structs.replace(raw.run, horizon=_as_number(raw.run.horizon))
+    if run.topology is not None:
+        run = msgspec.structs.replace(run, topology=_normalize_topology(run.topology))
     _check_run(run, source)
     run = _fill_defaults(run)
     out_dir = raw.output.dir if raw.output.dir is not None else f"results/{name}"
@@ -261,6 +343,8 @@ _MSGSPEC_ERROR = re.compile(r"^(?P<what>.*?)(?: - at `\$(?P<path>[^`]*)`)?$")
 _UNKNOWN = re.compile(r"Object contains unknown field `(?P<key>[^`]*)`")
 _MISSING = re.compile(r"Object missing required field `(?P<key>[^`]*)`")
 _EXPECTED = re.compile(r"Expected `(?P<want>[^`]*)`, got `(?P<got>[^`]*)`")
+_LENGTH = re.compile(r"Expected `array` of length (?P<want>\d+), got (?P<got>\d+)")
+_PAIRS = {"run.faults.crashes": "[peer, time]"}
 _TOML_TYPES = {"object": "table", "array": "array", "null": None, "str": "string"}
 
 
@@ -276,6 +360,14 @@ def _translate(exc: msgspec.ValidationError, source: str) -> ScenarioError:
         )
     if missing := _MISSING.match(what):
         return ScenarioError(source, _join(table, missing["key"]), "missing required key")
+    if length := _LENGTH.match(what):
+        shape = _PAIRS.get(re.sub(r"\[\d+\]$", "", table))
+        hint = f" {shape}" if shape else ""
+        return ScenarioError(
+            source,
+            table,
+            f"expected an array of {length['want']} values{hint}, got {length['got']} values",
+        )
     if expected := _EXPECTED.match(what):
         want = " or ".join(_toml_types(expected["want"]))
         got = _toml_types(expected["got"])[0]
@@ -363,6 +455,10 @@ def _check_run(run: RunConfig, source: str) -> None:
         raise ScenarioError(
             source, "run.engine", f"unknown engine {run.engine!r}; allowed: {', '.join(ENGINES)}"
         )
+    if run.mode not in MODES:
+        raise ScenarioError(
+            source, "run.mode", f"unknown mode {run.mode!r}; allowed: {', '.join(MODES)}"
+        )
     _check_speeds(run.speeds, source)
     if not (math.isfinite(run.latency) and run.latency >= 0):
         raise ScenarioError(
@@ -402,6 +498,7 @@ def _check_run(run: RunConfig, source: str) -> None:
                     f'run.algorithms[{i}] is {algorithm!r}; use trigger = "paper" '
                     "or drop that algorithm",
                 )
+    _check_network(run, source)
     if run.engine in LOCKSTEP_ENGINES:
         _check_lockstep(run, source)
     _check_speed_count(run, source)
@@ -509,12 +606,265 @@ def _check_speed_count(run: RunConfig, source: str) -> None:
 
 
 def _fill_defaults(run: RunConfig) -> RunConfig:
-    """The resolved ``[run]``: lognormal's default ``sigma`` written out."""
+    """The resolved ``[run]``: lognormal's default ``sigma``, and in gossip mode the default
+    topology and broadcast, written out."""
     speeds = run.speeds
     if isinstance(speeds, SpeedsTable) and speeds.model == "lognormal" and speeds.sigma is None:
         speeds = msgspec.structs.replace(speeds, sigma=DEFAULT_SIGMA)
-        return msgspec.structs.replace(run, speeds=speeds)
+        run = msgspec.structs.replace(run, speeds=speeds)
+    if run.mode == GOSSIP:
+        run = msgspec.structs.replace(
+            run,
+            topology=DEFAULT_TOPOLOGY if run.topology is None else run.topology,
+            broadcast=FLOOD if run.broadcast is None else run.broadcast,
+        )
     return run
+
+
+# -- gossip mode: topology, broadcast, faults ----------------------------------------------
+
+_EDGE_HINT = "an edge list is an array of [u, v] peer pairs, e.g. [[0, 1], [1, 2]]"
+
+
+def _normalize_topology(value: Any) -> Any:
+    """Arrays as tuples, all the way down (the decoded TOML has lists)."""
+    if isinstance(value, list | tuple):
+        return tuple(_normalize_topology(v) for v in value)
+    return value
+
+
+def _is_edge_list(value: Any) -> bool:
+    """An array of arrays of scalars (the shape of ``[[0, 1], [1, 2]]``, entries unchecked)."""
+    return (
+        isinstance(value, tuple | list)
+        and bool(value)
+        and all(
+            isinstance(e, tuple | list) and not any(isinstance(v, tuple | list) for v in e)
+            for e in value
+        )
+    )
+
+
+def _topology_entries(value: Any, source: str) -> list[tuple[TopologySpec, str]]:
+    """The topologies ``run.topology`` names, each with its key path; shapes checked.
+
+    A string is one name; an array of ``[u, v]`` pairs is one edge list; any other array
+    is a sweep whose entries are names or edge lists.
+    """
+    if isinstance(value, str) or _is_edge_list(value):
+        entries = [(value, "run.topology")]
+    elif not value:
+        raise ScenarioError(
+            source,
+            "run.topology",
+            f"must not be empty; give a name ({', '.join(TOPOLOGIES)}), an edge list or "
+            "an array of them",
+        )
+    else:
+        entries = [(v, f"run.topology[{i}]") for i, v in enumerate(value)]
+    out = [(_topology_entry(v, path, source), path) for v, path in entries]
+    _check_unique([spec for spec, _ in out], "run.topology", source)
+    return out
+
+
+def _topology_entry(value: Any, path: str, source: str) -> TopologySpec:
+    if isinstance(value, str):
+        if value not in TOPOLOGIES:
+            raise ScenarioError(
+                source,
+                path,
+                f"unknown topology {value!r}; allowed: {', '.join(TOPOLOGIES)}, "
+                "or an edge list [[u, v], ...]",
+            )
+        return value
+    if not _is_edge_list(value):
+        raise ScenarioError(
+            source, path, f"expected a topology name or an edge list; {_EDGE_HINT}"
+        )
+    edges = []
+    for j, edge in enumerate(value):
+        ok = len(edge) == 2 and all(
+            isinstance(v, int) and not isinstance(v, bool) and v >= 0 for v in edge
+        )
+        if not ok:
+            shown = "[" + ", ".join(map(_toml_value, edge)) + "]"
+            raise ScenarioError(
+                source,
+                f"{path}[{j}]",
+                f"an edge is a pair [u, v] of peer indices (integers >= 0), got {shown}",
+            )
+        edges.append((int(edge[0]), int(edge[1])))
+    return tuple(edges)
+
+
+def _toml_value(value: Any) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, str):
+        return f'"{value}"'
+    return repr(value)
+
+
+def _check_network(run: RunConfig, source: str) -> None:
+    """Gossip mode and its settings: the engine, algorithms, topology, broadcast, faults."""
+    if run.mode != GOSSIP:
+        for key, value in (
+            ("topology", run.topology),
+            ("broadcast", run.broadcast),
+            ("faults", run.faults),
+        ):
+            if value is not None:
+                raise ScenarioError(
+                    source,
+                    f"run.{key}",
+                    f"only used by mode 'gossip', got mode {run.mode!r}; "
+                    'set mode = "gossip" or remove it',
+                )
+        return
+    if run.engine != GOSSIP_ENGINE:
+        raise ScenarioError(
+            source,
+            "run.engine",
+            f"mode 'gossip' runs on the asyncio actor runtime, got engine {run.engine!r}; "
+            f'set engine = "{GOSSIP_ENGINE}"',
+        )
+    for i, algorithm in enumerate(run.algorithms):
+        if algorithm not in GOSSIP_ALGORITHMS:
+            raise ScenarioError(
+                source,
+                f"run.algorithms[{i}]",
+                f"mode 'gossip' runs dist-UCRL, got {algorithm!r}; allowed: "
+                f"{', '.join(GOSSIP_ALGORITHMS)} (put the others in a scenario with "
+                'mode = "central")',
+            )
+    if run.trigger != "paper":
+        raise ScenarioError(
+            source,
+            "run.trigger",
+            f"mode 'gossip' runs the paper's trigger only, got {run.trigger!r}; "
+            'use trigger = "paper"',
+        )
+    broadcast = FLOOD if run.broadcast is None else run.broadcast
+    if broadcast not in BROADCASTS:
+        raise ScenarioError(
+            source,
+            "run.broadcast",
+            f"unknown broadcast {broadcast!r}; allowed: {', '.join(BROADCASTS)}",
+        )
+    entries = (
+        [(DEFAULT_TOPOLOGY, "run.topology")]
+        if run.topology is None
+        else _topology_entries(run.topology, source)
+    )
+    crashed: set[int] = set()
+    if run.faults is not None:
+        crashed = _check_faults(run.faults, run.agents, source)
+        if crashed and broadcast != FLOOD:
+            raise ScenarioError(
+                source,
+                "run.faults.crashes",
+                f"crash faults need broadcast = \"{FLOOD}\" (a spanning tree would have to "
+                f"be rebuilt around the dead peer), got run.broadcast = {broadcast!r}",
+            )
+    for spec, path in entries:
+        for i, m in enumerate(run.agents):
+            if not isinstance(spec, str):
+                peers = 1 + max(max(edge) for edge in spec)
+                if peers != m:
+                    raise ScenarioError(
+                        source,
+                        path,
+                        f"the edge list connects peers 0..{peers - 1} ({peers} peers), but "
+                        f"run.agents[{i}] is {m}; every agent count must be {peers}",
+                    )
+            seeds = run.seed_values if spec in RANDOM_TOPOLOGIES else (0,)
+            for seed in seeds:
+                try:
+                    graph = topologies.resolve(spec, m, seed)
+                except ValueError as exc:
+                    raise ScenarioError(source, path, f"with {m} agents: {exc}") from None
+                _check_survivors(graph, crashed, spec, m, seed, source)
+
+
+def _check_survivors(
+    graph: topologies.Topology,
+    crashed: set[int],
+    spec: TopologySpec,
+    agents: int,
+    seed: int,
+    source: str,
+) -> None:
+    """The peers left after the crashes must stay connected (as ``simulate`` demands)."""
+    if not crashed:
+        return
+    parts = graph.components_without(crashed)
+    if len(parts) > 1:
+        name = spec if isinstance(spec, str) else "the edge list"
+        drawn = f" (seed {seed})" if spec in RANDOM_TOPOLOGIES else ""
+        raise ScenarioError(
+            source,
+            "run.faults.crashes",
+            f"on {name}{drawn} with {agents} agents the peers left after the crashes "
+            f"{sorted(crashed)} would not be connected: components "
+            f"{'; '.join(map(str, parts))}; crash other peers or add edges",
+        )
+
+
+def _check_faults(faults: FaultsTable, agents: Sequence[int], source: str) -> set[int]:
+    """The ``[run.faults]`` values, as :class:`actorrl.Faults` checks them; the crashed peers."""
+    for key in ("loss", "duplicate"):
+        value = getattr(faults, key)
+        if not 0.0 <= value < 1.0:
+            raise ScenarioError(
+                source, f"run.faults.{key}", f"must be a probability in [0, 1), got {value}"
+            )
+    if not (math.isfinite(faults.jitter) and faults.jitter >= 0):
+        raise ScenarioError(
+            source,
+            "run.faults.jitter",
+            f"must be a finite number >= 0 (simulated time), got {faults.jitter}",
+        )
+    for key in ("retransmit_after", "peer_timeout"):
+        value = getattr(faults, key)
+        if not (math.isfinite(value) and value > 0):
+            raise ScenarioError(
+                source,
+                f"run.faults.{key}",
+                f"must be a finite number > 0 (simulated time), got {value}",
+            )
+    if faults.seed < 0:
+        raise ScenarioError(source, "run.faults.seed", f"must be >= 0, got {faults.seed}")
+    crashed: set[int] = set()
+    for k, (peer, time) in enumerate(faults.crashes):
+        path = f"run.faults.crashes[{k}]"
+        if peer < 0:
+            raise ScenarioError(source, path, f"the peer must be >= 0, got {peer}")
+        if not (math.isfinite(time) and time >= 0):
+            raise ScenarioError(
+                source, path, f"the time must be a finite number >= 0 (simulated), got {time}"
+            )
+        if peer in crashed:
+            raise ScenarioError(source, path, f"peer {peer} crashes twice; a peer crashes once")
+        crashed.add(peer)
+        for i, m in enumerate(agents):
+            if peer >= m:
+                raise ScenarioError(
+                    source,
+                    path,
+                    f"names peer {peer}, but run.agents[{i}] is {m} (peers 0..{m - 1})",
+                )
+    for i, m in enumerate(agents):
+        if crashed and len(crashed) >= m:
+            raise ScenarioError(
+                source,
+                "run.faults.crashes",
+                f"stops every one of the {m} peers of run.agents[{i}]: leave at least one alive",
+            )
+    try:
+        faults.to_faults()
+    except ValueError as exc:  # anything actorrl.Faults checks beyond the above
+        raise ScenarioError(source, "run.faults", str(exc)) from None
+    return crashed
 
 
 def _check_choices(

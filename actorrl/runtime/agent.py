@@ -59,6 +59,7 @@ class AgentCore:
         self.env = env
         self.trigger_scale = trigger_scale
         self.trigger_share = trigger_share
+        self.fleet_trigger = trigger_share == 1.0 and trigger_scale > 0  # the paper's rule
         self.report_steps = report_steps  # mod-UCRL2: the server checks every step
         self.checkpoints = checkpoints
         s, a = env.n_states, env.n_actions
@@ -81,8 +82,11 @@ class AgentCore:
         self.triggers = 0
         self.wasted_steps = 0
 
-    def begin_epoch(self, epoch: int, policy, visits) -> None:
-        """Start epoch ``epoch`` with its policy and ``N_k`` (arrays or nested lists)."""
+    def begin_epoch(self, epoch: int, policy, visits, agents: int | None = None) -> None:
+        """Start epoch ``epoch`` with its policy and ``N_k`` (arrays or nested lists);
+        ``agents``, when given, is the fleet's new size for the paper's trigger."""
+        if agents is not None and self.fleet_trigger:
+            self.trigger_scale = float(agents)
         self.epoch = epoch
         self.policy = np.asarray(policy, dtype=np.int64)
         self.epoch_start = np.asarray(visits, dtype=np.int64)
@@ -175,6 +179,7 @@ class AgentActor(AgentCore):
         super().__init__(*args, **kwargs)
         self.transport = transport
         self.clock = clock
+        self.policies_seen = False
 
     async def run(self) -> None:
         """Serve messages until :class:`~actorrl.runtime.messages.Finish`."""
@@ -195,7 +200,10 @@ class AgentActor(AgentCore):
                     await send(self.sync_request())
                 await send(self.take_counts())
             elif isinstance(message, msg.Policy):
-                self.begin_epoch(message.epoch, message.policy, message.visits)
+                if message.epoch > self.epoch or not self.policies_seen:
+                    self.policies_seen = True  # a re-sent policy (reconnection) is ignored
+                    self.begin_epoch(message.epoch, message.policy, message.visits,
+                                     message.agents)
             elif isinstance(message, msg.Finish):
                 # A request sent before the horizon counts even if no sync can follow it.
                 if self.cut(message.until) and self.trigger_time < message.horizon:

@@ -228,5 +228,6 @@ class Coordinator:
         self.log.samples.append(self.total)
         self.log.policies.append(policy)
         self.log.evi_iterations.append(iterations)
-        announcement = msg.Policy(self.epoch, time, policy, self.transitions.sum(axis=2))
+        announcement = msg.Policy(self.epoch, time, policy, self.transitions.sum(axis=2),
+                                  len(self.everyone) if self.log.lost else None)
         await self.transport.broadcast(self.everyone, announcement)

@@ -33,6 +33,7 @@ class Policy(Message, frozen=True):
     time: float
     policy: list[int]
     visits: list[list[int]]
+    agents: int | None = None  # the fleet's size M now (agents can be lost over HTTP)
 
 
 class SyncRequest(Message, frozen=True):
@@ -119,13 +120,14 @@ class Report(Message, frozen=True):
 
 AnyMessage = Policy | SyncRequest | Pause | Counts | Advance | Progress | Finish | Report
 
-def _encode_numpy(obj: object) -> object:
+def encode_hook(obj: object) -> object:
+    """msgspec's hook for numpy payloads: they encode as the equivalent lists."""
     if isinstance(obj, np.ndarray | np.generic):
         return obj.tolist()
     raise NotImplementedError(f"cannot encode {type(obj).__name__}")
 
 
-_encoder = msgspec.json.Encoder(enc_hook=_encode_numpy)
+_encoder = msgspec.json.Encoder(enc_hook=encode_hook)
 _decoder = msgspec.json.Decoder(AnyMessage)
 
 

@@ -1,0 +1,125 @@
+"""A run's plan: everything needed to build its agents and coordinator, as plain data.
+
+The in-process runtime builds every actor from one plan; over HTTP the coordinator sends
+the plan to each agent process when it joins (it is JSON), so a remote agent is built
+exactly as an in-process one.
+"""
+
+from __future__ import annotations
+
+import msgspec
+import numpy as np
+
+from actorrl.kernels.step import sampling_table
+from actorrl.result import SimulationResult, checkpoint_times
+from actorrl.runtime.agent import AgentActor, Environment
+from actorrl.runtime.coordinator import Coordinator, SyncLog
+from actorrl.runtime.transport.base import Accounting, Transport
+
+
+class RunPlan(msgspec.Struct, frozen=True, kw_only=True):
+    """One run of dist-UCRL, mod-UCRL2, UCRL2 or the periodic baseline on the runtime."""
+
+    algorithm: str
+    agents: int
+    horizon: float
+    seed: int
+    transitions: list[list[list[float]]]
+    rewards: list[list[float]]
+    initial: list[float]
+    deterministic_rewards: bool
+    gain: float
+    duration_kind: int
+    speeds: list[float]
+    sigma: float
+    speed_aware: bool
+    latency: float
+    period: int
+    checkpoints: list[float]
+    max_evi_iterations: int
+
+    @classmethod
+    def build(cls, mdp, *, algorithm, agents, horizon, seed, durations, latency, period,
+              n_checkpoints, gain, max_evi_iterations, speed_aware=False) -> RunPlan:
+        return cls(
+            algorithm=algorithm, agents=agents, horizon=float(horizon), seed=seed,
+            transitions=mdp.transitions.tolist(), rewards=mdp.rewards.tolist(),
+            initial=mdp.initial.tolist(), deterministic_rewards=mdp.deterministic_rewards,
+            gain=float(gain), duration_kind=durations.kind_code,
+            speeds=durations.speeds_for(agents).tolist(), sigma=durations.sigma,
+            speed_aware=speed_aware, latency=float(latency), period=int(period or 0),
+            checkpoints=checkpoint_times(horizon, n_checkpoints).tolist(),
+            max_evi_iterations=max_evi_iterations,
+        )
+
+    @property
+    def interleaved(self) -> bool:
+        """mod-UCRL2: the server checks the trigger after every agent-step."""
+        return self.algorithm == "mod-ucrl2"
+
+    @property
+    def n_states(self) -> int:
+        return len(self.rewards)
+
+    @property
+    def n_actions(self) -> int:
+        return len(self.rewards[0])
+
+    def environment(self) -> Environment:
+        return Environment(
+            sampling_table(np.array(self.transitions)), np.array(self.rewards),
+            not self.deterministic_rewards, sampling_table(np.array(self.initial)), self.gain,
+        )
+
+    def trigger(self, agent: int) -> tuple[float, float]:
+        """``(scale, share)`` of agent ``agent``'s trigger (scale 0: none)."""
+        if self.algorithm in ("periodic", "mod-ucrl2"):
+            return 0.0, 1.0
+        if self.speed_aware:
+            return float(sum(self.speeds)), float(self.speeds[agent])
+        return float(self.agents), 1.0
+
+    def agent(self, index: int, env: Environment, transport: Transport, clock) -> AgentActor:
+        scale, share = self.trigger(index)
+        return AgentActor(index, env, self.seed, self.duration_kind, self.speeds[index],
+                          self.sigma, scale, share, np.array(self.checkpoints),
+                          report_steps=self.interleaved, transport=transport, clock=clock)
+
+    def coordinator(self, transport: Transport, agent_timeout: float | None = None
+                    ) -> Coordinator:
+        return Coordinator(
+            self.n_states, self.n_actions, self.agents, self.horizon, transport,
+            latency=self.latency,
+            period=float(self.period) if self.algorithm == "periodic" else None,
+            interleaved=self.interleaved, max_evi_iterations=self.max_evi_iterations,
+            agent_timeout=agent_timeout,
+        )
+
+    def result(self, log: SyncLog, accounting: Accounting, server_triggers: list[int],
+               engine: str = "actors") -> SimulationResult:
+        reports = log.reports
+        triggers = [r.triggers for r in reports]
+        if self.interleaved:  # one modelled exchange per agent-step; the server triggers
+            exchanges = sum(r.steps for r in reports)
+            accounting.add_modelled("observation", exchanges)
+            accounting.add_modelled("action", exchanges)
+            triggers = server_triggers
+        return SimulationResult(
+            algorithm=self.algorithm, engine=engine, mode="central", agents=self.agents,
+            horizon=self.horizon, seed=self.seed, n_states=self.n_states,
+            n_actions=self.n_actions, optimal_gain=self.gain,
+            checkpoints=np.array(self.checkpoints),
+            regret=np.array([r.regret for r in reports]),
+            pseudo_regret=np.array([r.pseudo_regret for r in reports]),
+            sync_times=np.array(log.times), sync_samples=np.array(log.samples, dtype=np.int64),
+            policies=np.array(log.policies, dtype=np.int64),
+            steps=np.array([r.steps for r in reports], dtype=np.int64),
+            triggers=np.array(triggers, dtype=np.int64),
+            evi_iterations=np.array(log.evi_iterations, dtype=np.int64),
+            messages=dict(accounting.messages), bytes=dict(accounting.bytes),
+            control_messages=dict(accounting.control_messages),
+            wasted_steps=sum(r.wasted_steps for r in reports),
+            trigger="speed-aware" if self.speed_aware else "paper",
+            speeds=np.array(self.speeds),
+            details={"lost": log.lost} if log.lost else {},
+        )

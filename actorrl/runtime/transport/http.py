@@ -1,0 +1,185 @@
+"""The HTTP transport: the same messages as in-process, carried by aiohttp.
+
+Coordinator → agent messages are *events*: each agent has a numbered event log that the
+server pushes over a WebSocket (``/v1/ws``) or hands out by long polling
+(``/v1/events``); a reconnecting agent asks for the events after the last it saw.
+Agent → coordinator messages are POSTed (``/v1/progress``, ``/v1/sync``,
+``/v1/counts``, ``/v1/report``) with the number of the event they answer, which makes
+retries idempotent. Byte counts are the sizes of the JSON bodies on the wire.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import contextlib
+import random
+from collections.abc import Awaitable
+
+import aiohttp
+import msgspec
+
+from actorrl.runtime import messages as msg
+from actorrl.runtime.transport.base import Transport
+from actorrl.runtime.transport.mailbox import Mailbox
+
+ENDPOINTS = {msg.Progress: "progress", msg.SyncRequest: "sync", msg.Counts: "counts",
+             msg.Report: "report"}
+
+
+class Envelope(msgspec.Struct, frozen=True):
+    """An agent's message and the event it answers."""
+
+    agent: int
+    reply_to: int
+    message: msg.AnyMessage
+
+
+class Event(msgspec.Struct, frozen=True):
+    """Event ``seq`` of an agent's log."""
+
+    seq: int
+    message: msg.AnyMessage
+
+
+class HttpServerTransport(Transport):
+    """Coordinator side: per-agent event logs, and an inbox fed by the request handlers."""
+
+    def __init__(self, agents: int, protocol: bool = True) -> None:
+        super().__init__(agents, protocol)
+        self.inbox: Mailbox[msg.Message] = Mailbox()
+        self.logs: list[list[tuple[int, bytes]]] = [[] for _ in range(agents)]
+        self.next_seq = [1] * agents
+        self.changed = [asyncio.Event() for _ in range(agents)]
+
+    async def to_agent(self, agent: int, message: msg.Message) -> None:
+        self._append(agent, message, msg.encode(message))
+
+    async def broadcast(self, agents: list[int], message: msg.Message) -> None:
+        data = msg.encode(message)
+        for agent in agents:
+            self._append(agent, message, data)
+
+    def coordinator_inbox(self) -> Awaitable[msg.Message]:  # type: ignore[override]
+        return self.inbox.get()
+
+    async def agent_inbox(self, agent: int) -> msg.Message:
+        raise NotImplementedError("agents read their events over HTTP")
+
+    async def to_coordinator(self, message: msg.Message) -> None:
+        raise NotImplementedError("agents POST their messages over HTTP")
+
+    def _append(self, agent: int, message: msg.Message, data: bytes) -> None:
+        seq = self.next_seq[agent]
+        self.next_seq[agent] += 1
+        self.logs[agent].append((seq, data))
+        self.accounting.record(message, len(data))
+        self.changed[agent].set()
+
+    def events_after(self, agent: int, after: int) -> list[tuple[int, bytes]]:
+        """The agent's events numbered above ``after`` (older ones are dropped: seen)."""
+        log = self.logs[agent]
+        while log and log[0][0] <= after:
+            log.pop(0)
+        return list(log)
+
+    async def wait_for_events(self, agent: int, after: int, timeout: float) -> None:
+        if self.events_after(agent, after):
+            return
+        self.changed[agent].clear()
+        with contextlib.suppress(TimeoutError):
+            await asyncio.wait_for(self.changed[agent].wait(), timeout)
+
+
+class CoordinatorGone(RuntimeError):
+    """The coordinator stayed unreachable through every retry."""
+
+
+class HttpAgentTransport(Transport):
+    """Agent side: POSTs with bounded retries and exponential backoff; events from a
+    WebSocket that is re-opened (after re-joining) when it drops."""
+
+    def __init__(self, session: aiohttp.ClientSession, url: str, token: str, agent: int,
+                 retries: int = 8, backoff: float = 0.05, on_reconnect=None) -> None:
+        super().__init__(1)
+        self.session = session
+        self.url = url.rstrip("/")
+        self.headers = {"Authorization": f"Bearer {token}"}
+        self.agent = agent
+        self.retries = retries
+        self.backoff = backoff
+        self.on_reconnect = on_reconnect
+        self.last_seq = 0
+        self.socket: aiohttp.ClientWebSocketResponse | None = None
+        self.pending: list[tuple[int, msg.Message]] = []
+
+    async def to_coordinator(self, message: msg.Message) -> None:
+        body = msgspec.json.encode(Envelope(self.agent, self.last_seq, message),
+                                   enc_hook=msg.encode_hook)
+        self.accounting.record(message, len(body))
+        await self.request("POST", f"/v1/{ENDPOINTS[type(message)]}", data=body)
+
+    async def agent_inbox(self, agent: int) -> msg.Message:
+        while True:
+            if self.pending:
+                seq, message = self.pending.pop(0)
+                if seq > self.last_seq:
+                    self.last_seq = seq
+                    return message
+                continue
+            await self._receive()
+
+    async def _receive(self) -> None:
+        for attempt in range(self.retries + 1):
+            try:
+                if self.socket is None or self.socket.closed:
+                    self.socket = await self.session.ws_connect(
+                        f"{self.url}/v1/ws?agent={self.agent}&after={self.last_seq}",
+                        headers=self.headers, heartbeat=20.0)
+                frame = await self.socket.receive()
+                if frame.type == aiohttp.WSMsgType.TEXT:
+                    event = msgspec.json.decode(frame.data, type=Event)
+                    self.pending.append((event.seq, event.message))
+                    return
+                self.socket = None  # closed or error: reconnect
+            except (aiohttp.ClientError, OSError):
+                self.socket = None
+            if attempt:
+                await asyncio.sleep(self._delay(attempt))
+            if self.on_reconnect is not None:
+                await self.on_reconnect()
+        raise CoordinatorGone(f"the coordinator at {self.url} is gone: no events after "
+                              f"{self.retries} retries")
+
+    async def request(self, method: str, path: str, **kwargs) -> dict:
+        """One API call with bounded retries (connection errors and 5xx only)."""
+        headers = {**self.headers, "Content-Type": "application/json"}
+        for attempt in range(self.retries + 1):
+            try:
+                async with self.session.request(method, self.url + path, headers=headers,
+                                                **kwargs) as response:
+                    if response.status < 500:
+                        payload = await response.json()
+                        if response.status >= 400:
+                            raise ApiError(response.status, payload)
+                        return payload
+            except (TimeoutError, aiohttp.ClientConnectionError, OSError):
+                pass
+            await asyncio.sleep(self._delay(attempt))
+        raise CoordinatorGone(f"the coordinator at {self.url} is gone: {method} {path} "
+                              f"failed {self.retries + 1} times")
+
+    def _delay(self, attempt: int) -> float:
+        return min(2.0, self.backoff * 2**attempt) * (0.5 + random.random())
+
+    async def close(self) -> None:
+        if self.socket is not None:
+            await self.socket.close()
+
+
+class ApiError(RuntimeError):
+    """The coordinator rejected a request (4xx) with a JSON error."""
+
+    def __init__(self, status: int, payload: dict) -> None:
+        self.status = status
+        self.payload = payload
+        super().__init__(f"HTTP {status}: {payload.get('error', payload)}")
