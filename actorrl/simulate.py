@@ -16,7 +16,7 @@ ALGORITHMS = tuple(ALGORITHM_RULES)
 ENGINES = ("reference", "actors")
 TRIGGERS = ("paper", "speed-aware")
 MODES = ("central", "gossip")
-TRANSPORTS = ("queue",)
+TRANSPORTS = ("queue", "http")
 
 
 def simulate(
@@ -96,6 +96,8 @@ def simulate(
                        trigger, topology, broadcast, faults, checkpoints, max_evi_iterations)
     if topology is not None or broadcast != "flood" or faults is not None:
         raise ValueError("topology, broadcast and faults are only used by mode='gossip'")
+    if transport == "http" and engine != "actors":
+        raise ValueError("transport='http' carries the actor runtime: use engine='actors'")
     if engine == "reference":
         if not durations.is_lockstep or latency != 0.0 or trigger != "paper":
             raise ValueError(
@@ -119,6 +121,7 @@ def simulate(
         gain=optimal_gain(mdp),
         max_evi_iterations=max_evi_iterations,
         speed_aware=trigger == "speed-aware",
+        transport=transport,
     )
 
 

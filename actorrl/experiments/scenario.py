@@ -366,7 +366,7 @@ def _translate(exc: msgspec.ValidationError, source: str) -> ScenarioError:
         return ScenarioError(
             source,
             table,
-            f"expected an array of {length['want']} values{hint}, got {length['got']} values",
+            f"expected an array of {length['want']} values{hint}, got {length['got']}",
         )
     if expected := _EXPECTED.match(what):
         want = " or ".join(_toml_types(expected["want"]))
@@ -678,9 +678,7 @@ def _topology_entry(value: Any, path: str, source: str) -> TopologySpec:
             )
         return value
     if not _is_edge_list(value):
-        raise ScenarioError(
-            source, path, f"expected a topology name or an edge list; {_EDGE_HINT}"
-        )
+        raise ScenarioError(source, path, f"expected a topology name or an edge list; {_EDGE_HINT}")
     edges = []
     for j, edge in enumerate(value):
         ok = len(edge) == 2 and all(
@@ -763,7 +761,7 @@ def _check_network(run: RunConfig, source: str) -> None:
             raise ScenarioError(
                 source,
                 "run.faults.crashes",
-                f"crash faults need broadcast = \"{FLOOD}\" (a spanning tree would have to "
+                f'crash faults need broadcast = "{FLOOD}" (a spanning tree would have to '
                 f"be rebuilt around the dead peer), got run.broadcast = {broadcast!r}",
             )
     for spec, path in entries:

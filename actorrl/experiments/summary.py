@@ -6,6 +6,7 @@ so it works the same on fresh runs and on results read back from a store.
 
 from __future__ import annotations
 
+import hashlib
 import math
 from collections.abc import Iterable, Sequence
 from dataclasses import asdict, dataclass
@@ -67,12 +68,67 @@ def mean_ci_curve(curves: np.ndarray) -> tuple[np.ndarray, np.ndarray | None]:
     return curves.mean(axis=0), half
 
 
-GroupKey = tuple[str, int, float, str, str]
+GroupKey = tuple[str, int, float, str, str, str | None, str | None]
+
+_MAX_SHOWN_EDGES = 12
+
+
+def topology_label(result: SimulationResult) -> str | None:
+    """The network of a gossip run (``None`` for the central coordinator).
+
+    The runtime's topology name (``"ring"``, ``"grid 2x4"``, ``"erdos-renyi p=0.52"``);
+    an explicit edge list whose edges the sweep recorded in ``details["edges"]`` is
+    ``"edges 0-1 1-2 2-3"``, or beyond 12 edges ``"edges (24 edges, #1a2b3c4d)"``, so that
+    different edge lists stay apart.
+    """
+    if result.mode != "gossip":
+        return None
+    name = result.details.get("topology")
+    edges = result.details.get("edges")
+    if name != "edges" or edges is None:
+        return None if name is None else str(name)
+    pairs = sorted((int(u), int(v)) for u, v in edges)
+    if len(pairs) <= _MAX_SHOWN_EDGES:
+        return "edges " + " ".join(f"{u}-{v}" for u, v in pairs)
+    digest = hashlib.sha256(repr(pairs).encode()).hexdigest()[:8]
+    return f"edges ({len(pairs)} edges, #{digest})"
+
+
+def broadcast_label(result: SimulationResult) -> str | None:
+    """How a gossip run broadcasts (``"flood"`` or ``"spanning-tree"``); ``None`` otherwise."""
+    if result.mode != "gossip":
+        return None
+    value = result.details.get("broadcast")
+    return None if value is None else str(value)
+
+
+def per_round(result: SimulationResult) -> tuple[float | None, float | None]:
+    """Messages and bytes per sync round after the initial one (``None`` without one)."""
+    rounds = result.sync_rounds - 1
+    if rounds < 1:
+        return None, None
+    return result.total_messages / rounds, result.total_bytes / rounds
+
+
+def round_latency(result: SimulationResult) -> float | None:
+    """Mean simulated time from a gossip round's first pause to its last delivery."""
+    latency = result.details.get("round_latency")
+    if latency is None or len(latency) == 0:
+        return None
+    return float(np.mean(latency))
 
 
 def group_key(result: SimulationResult) -> GroupKey:
     """What identifies a configuration: all of a run's settings except its seed."""
-    return (result.algorithm, result.agents, float(result.horizon), result.engine, result.mode)
+    return (
+        result.algorithm,
+        result.agents,
+        float(result.horizon),
+        result.engine,
+        result.mode,
+        topology_label(result),
+        broadcast_label(result),
+    )
 
 
 def group_results(
@@ -94,6 +150,8 @@ class SummaryRow:
     horizon: float
     engine: str
     mode: str
+    topology: str | None
+    broadcast: str | None
     seeds: int
     regret_mean: float
     regret_ci95: float | None
@@ -104,6 +162,15 @@ class SummaryRow:
     theorem2_bound: float | None
     messages_mean: float
     bytes_mean: float
+    messages_per_round_mean: float | None
+    bytes_per_round_mean: float | None
+    round_latency_mean: float | None
+
+
+def _mean_of(values: Iterable[float | None]) -> float | None:
+    """The mean of the values that are not ``None`` (``None`` if there are none)."""
+    present = [v for v in values if v is not None]
+    return float(np.mean(present)) if present else None
 
 
 def summarize_group(results: Sequence[SimulationResult]) -> SummaryRow:
@@ -112,12 +179,15 @@ def summarize_group(results: Sequence[SimulationResult]) -> SummaryRow:
     regret = mean_ci(r.average_regret[-1] for r in results)
     pseudo = mean_ci(r.average_pseudo_regret[-1] for r in results)
     rounds = [r.sync_rounds for r in results]
+    rates = [per_round(r) for r in results]
     return SummaryRow(
         algorithm=first.algorithm,
         agents=first.agents,
         horizon=float(first.horizon),
         engine=first.engine,
         mode=first.mode,
+        topology=topology_label(first),
+        broadcast=broadcast_label(first),
         seeds=len(results),
         regret_mean=regret[0],
         regret_ci95=regret[1],
@@ -128,6 +198,9 @@ def summarize_group(results: Sequence[SimulationResult]) -> SummaryRow:
         theorem2_bound=first.theorem2_bound() if first.theorem2_applies else None,
         messages_mean=float(np.mean([r.total_messages for r in results])),
         bytes_mean=float(np.mean([r.total_bytes for r in results])),
+        messages_per_round_mean=_mean_of(m for m, _ in rates),
+        bytes_per_round_mean=_mean_of(b for _, b in rates),
+        round_latency_mean=_mean_of(round_latency(r) for r in results),
     )
 
 
@@ -143,6 +216,9 @@ def summary_records(results: Iterable[SimulationResult]) -> list[dict[str, Any]]
 
 def run_record(result: SimulationResult) -> dict[str, Any]:
     """The final values of one run as a plain dictionary."""
+    messages_per_round, bytes_per_round = per_round(result)
+    details = result.details
+    gossip = result.mode == "gossip"
     return {
         "algorithm": result.algorithm,
         "agents": result.agents,
@@ -150,6 +226,8 @@ def run_record(result: SimulationResult) -> dict[str, Any]:
         "horizon": float(result.horizon),
         "engine": result.engine,
         "mode": result.mode,
+        "topology": topology_label(result),
+        "broadcast": broadcast_label(result),
         "regret": float(result.average_regret[-1]),
         "pseudo_regret": float(result.average_pseudo_regret[-1]),
         "sync_rounds": result.sync_rounds,
@@ -160,14 +238,27 @@ def run_record(result: SimulationResult) -> dict[str, Any]:
         "wasted_steps": int(result.wasted_steps),
         "evi_capped": result.evi_capped,
         "optimal_gain": float(result.optimal_gain),
+        "messages_per_round": messages_per_round,
+        "bytes_per_round": bytes_per_round,
+        "round_latency_mean": round_latency(result),
+        "policies_agree": details.get("policies_agree") if gossip else None,
+        "failures": len(details.get("failures", ())) if gossip else None,
     }
 
 
 def render_table(rows: Sequence[SummaryRow], title: str | None = None) -> Table:
-    """A rich table of the rows: per-agent regret at T with its 95% CI, rounds, messages."""
+    """A rich table of the rows: per-agent regret at T with its 95% CI, rounds, messages.
+
+    When a row is a gossip run, the table adds its network (``central`` for the
+    coordinator, else the topology), the broadcast and the messages per sync round.
+    """
+    gossip = any(row.mode == "gossip" for row in rows)
     table = Table(title=title, box=box.SIMPLE_HEAD)
     table.add_column("algorithm", no_wrap=True)
     table.add_column("M", justify="right")
+    if gossip:
+        table.add_column("network", overflow="fold")
+        table.add_column("broadcast", no_wrap=True)
     table.add_column("seeds", justify="right")
     table.add_column("T", justify="right")
     table.add_column("regret/agent", justify="right")
@@ -175,10 +266,16 @@ def render_table(rows: Sequence[SummaryRow], title: str | None = None) -> Table:
     table.add_column("sync rounds", justify="right")
     table.add_column("Thm 2 bound", justify="right")
     table.add_column("messages", justify="right")
+    if gossip:
+        table.add_column("messages/round", justify="right")
     for row in rows:
+        network = [row.topology or row.mode, row.broadcast or ""] if gossip else []
+        rate = row.messages_per_round_mean
+        extra = [("" if rate is None else f"{rate:.1f}")] if gossip else []
         table.add_row(
             row.algorithm,
             str(row.agents),
+            *network,
             str(row.seeds),
             _time(row.horizon),
             f"{row.regret_mean:.1f}",
@@ -186,6 +283,7 @@ def render_table(rows: Sequence[SummaryRow], title: str | None = None) -> Table:
             f"{row.sync_rounds_mean:.1f}",
             "" if row.theorem2_bound is None else f"{row.theorem2_bound:.0f}",
             f"{row.messages_mean:.0f}",
+            *extra,
         )
     return table
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+import dataclasses
 import multiprocessing
 from collections.abc import Callable, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
@@ -12,10 +13,12 @@ from typing import Any
 
 import msgspec
 
+from actorrl import topology as topologies
 from actorrl.durations import DurationModel
 from actorrl.experiments import plots, summary
-from actorrl.experiments.scenario import EnvironmentSpec, Scenario
+from actorrl.experiments.scenario import EnvironmentSpec, Scenario, TopologySpec
 from actorrl.result import SimulationResult
+from actorrl.runtime.network import Faults
 from actorrl.simulate import simulate
 
 OnDone = Callable[["RunSpec", SimulationResult], None]
@@ -27,7 +30,10 @@ class RunSpec:
 
     Plain, picklable data (runs are sent to worker processes): ``speeds`` is
     ``simulate``'s argument itself, ``None``, a tuple of per-agent speeds or a
-    :class:`~actorrl.durations.DurationModel` (a frozen dataclass).
+    :class:`~actorrl.durations.DurationModel` (a frozen dataclass). In gossip mode
+    (``mode="gossip"``) ``topology`` is a name of :data:`actorrl.topology.NAMES` or an
+    edge list ``((u, v), ...)``, and ``faults`` an :class:`actorrl.Faults` (a frozen
+    dataclass) or ``None``.
     """
 
     environment: EnvironmentSpec
@@ -41,6 +47,10 @@ class RunSpec:
     speeds: tuple[float, ...] | DurationModel | None = None
     latency: float = 0.0
     trigger: str = "paper"
+    mode: str = "central"
+    topology: TopologySpec | None = None
+    broadcast: str = "flood"
+    faults: Faults | None = None
 
     def simulate_kwargs(self) -> dict[str, Any]:
         """Keyword arguments of ``actorrl.simulate`` (besides the MDP)."""
@@ -61,11 +71,24 @@ class RunSpec:
             kwargs["latency"] = self.latency
         if self.trigger != "paper":
             kwargs["trigger"] = self.trigger
+        if self.mode != "central":
+            kwargs["mode"] = self.mode
+            if self.topology is not None:
+                kwargs["topology"] = self.topology
+            if self.broadcast != "flood":
+                kwargs["broadcast"] = self.broadcast
+            if self.faults is not None:
+                kwargs["faults"] = self.faults
         return kwargs
 
     def label(self) -> str:
-        """A short name such as ``dist-ucrl M=4 seed=0``."""
-        return f"{self.algorithm} M={self.agents} seed={self.seed}"
+        """A short name such as ``dist-ucrl M=4 seed=0`` (``... gossip ring`` in gossip mode)."""
+        label = f"{self.algorithm} M={self.agents} seed={self.seed}"
+        if self.mode == "central":
+            return label
+        name = self.topology if isinstance(self.topology, str) else "edge list"
+        tree = ", spanning-tree" if self.broadcast != "flood" else ""
+        return f"{label} {self.mode} {name or 'complete'}{tree}"
 
     @property
     def cost(self) -> float:
@@ -85,9 +108,12 @@ class RunError(RuntimeError):
 
 
 def expand(scenario: Scenario) -> list[RunSpec]:
-    """All runs of a scenario: algorithms x agents x seeds, in that nesting order."""
+    """All runs of a scenario: algorithms x agents x topologies x seeds, in that nesting
+    order (one topology, ``None``, in central mode)."""
     run = scenario.run
     speeds = run.speeds_argument()
+    faults = run.faults_argument()
+    broadcast = run.broadcast or "flood"
     return [
         RunSpec(
             environment=scenario.environment,
@@ -101,9 +127,14 @@ def expand(scenario: Scenario) -> list[RunSpec]:
             speeds=speeds,
             latency=run.latency,
             trigger=run.trigger,
+            mode=run.mode,
+            topology=topology,
+            broadcast=broadcast,
+            faults=faults,
         )
         for algorithm in run.algorithms
         for agents in run.agents
+        for topology in run.topology_values
         for seed in run.seed_values
     ]
 
@@ -120,8 +151,23 @@ def _mdp(environment: EnvironmentSpec) -> Any:
 
 
 def execute(spec: RunSpec) -> SimulationResult:
-    """Run one simulation (in this process)."""
-    return simulate(_mdp(spec.environment), **spec.simulate_kwargs())
+    """Run one simulation (in this process).
+
+    Gossip results are labelled so that the summary keeps configurations apart: the
+    algorithm as requested (gossip mode reports ``"ucrl2"`` runs as ``"dist-ucrl"``, the
+    same trajectory at M = 1), and an explicit edge list in ``details["edges"]`` (the
+    runtime names every edge list ``"edges"``).
+    """
+    result = simulate(_mdp(spec.environment), **spec.simulate_kwargs())
+    if spec.mode == "central":
+        return result
+    changes: dict[str, Any] = {}
+    if result.algorithm != spec.algorithm:
+        changes["algorithm"] = spec.algorithm
+    if spec.topology is not None and not isinstance(spec.topology, str):
+        edges = topologies.from_edges(spec.agents, spec.topology).edges
+        changes["details"] = {**result.details, "edges": [list(e) for e in edges]}
+    return dataclasses.replace(result, **changes) if changes else result
 
 
 def run_all(

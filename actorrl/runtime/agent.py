@@ -180,6 +180,7 @@ class AgentActor(AgentCore):
         self.transport = transport
         self.clock = clock
         self.policies_seen = False
+        self.answered: tuple[int, list[msg.Message]] = (-1, [])
 
     async def run(self) -> None:
         """Serve messages until :class:`~actorrl.runtime.messages.Finish`."""
@@ -196,9 +197,11 @@ class AgentActor(AgentCore):
                 else:
                     await send(self.progress())
             elif isinstance(message, msg.Pause):
-                if self.cut(message.until):
-                    await send(self.sync_request())
-                await send(self.take_counts())
+                if message.epoch != self.answered[0]:
+                    answer = [self.sync_request()] if self.cut(message.until) else []
+                    self.answered = (message.epoch, [*answer, self.take_counts()])
+                for reply in self.answered[1]:  # a pause sent again (reconnection): same answer
+                    await send(reply)
             elif isinstance(message, msg.Policy):
                 if message.epoch > self.epoch or not self.policies_seen:
                     self.policies_seen = True  # a re-sent policy (reconnection) is ignored

@@ -55,6 +55,8 @@ class Coordinator:
         self.agents = agents
         self.everyone = list(range(agents))  # the live agents
         self.agent_timeout = agent_timeout
+        self.on_sync = None  # called after every sync (persistence hooks)
+        self.on_cut = None  # called with the stops once an epoch's cut is decided
         self.horizon = horizon
         self.transport = transport
         self.latency = latency
@@ -68,10 +70,17 @@ class Coordinator:
         self.log = SyncLog()
         self.epoch = 0
 
-    async def run(self) -> SyncLog:
-        """Drive the whole run; returns the log with every agent's final report."""
-        await self._synchronize(0.0)
-        start, length = 0.0, 1.0
+    async def run(self, resume: dict | None = None) -> SyncLog:
+        """Drive the whole run; returns the log with every agent's final report.
+
+        ``resume`` (a snapshot of a previous coordinator of the same run, its acknowledged
+        uploads of the current epoch and that epoch's cut if decided) continues that run.
+        """
+        if resume is None:
+            await self._synchronize(0.0)
+            start, length = 0.0, 1.0
+        else:
+            start, length = await self._resume(resume)
         while True:
             if self.period:
                 stop_all = await self._scheduled_cut(start)
@@ -115,11 +124,49 @@ class Coordinator:
         if not triggers or end >= T:
             await self._finish(stops if triggers else dict.fromkeys(self.everyone, T))
             return None
-        for stop in sorted(set(stops.values())):  # one broadcast per distinct stop
-            receivers = [i for i in self.everyone if stops[i] == stop]
-            await self.transport.broadcast(receivers, msg.Pause(self.epoch, stop))
+        if self.on_cut is not None:
+            self.on_cut(self.epoch, stops)
+        await self._pause(stops, self.everyone)
         await self._collect_counts()
         return end
+
+    async def _pause(self, stops: dict[int, float], agents: list[int]) -> None:
+        for stop in sorted({stops[i] for i in agents}):  # one broadcast per distinct stop
+            receivers = [i for i in agents if stops[i] == stop]
+            await self.transport.broadcast(receivers, msg.Pause(self.epoch, stop))
+
+    async def _resume(self, state: dict) -> tuple[float, float]:
+        """Take over a previous coordinator's run from its durable state."""
+        log = state["log"]
+        self.transitions = state["transitions"]
+        self.reward_sums = state["reward_sums"]
+        self.total = state["total"]
+        self.epoch = state["epoch"]
+        self.everyone = list(log["everyone"])
+        self.log.times = list(log["times"])
+        self.log.samples = list(log["samples"])
+        self.log.policies = [np.array(p, dtype=np.int64) for p in log["policies"]]
+        self.log.evi_iterations = list(log["evi_iterations"])
+        self.log.lost = list(log["lost"])
+        times = self.log.times
+        start = times[-1]
+        length = max(times[-1] - times[-2], 1e-9) if len(times) > 1 else 1.0
+        await self._announce(start)
+        stops = state.get("cut")
+        if stops is None:
+            return start, length
+        # The cut was decided: the uploads acknowledged before the restart count, the others
+        # are asked for again, then this epoch's sync happens as it would have.
+        uploaded = {counts.agent for counts in state["uploads"]}
+        for counts in state["uploads"]:
+            self._add(counts)
+        missing = [i for i in self.everyone if i not in uploaded]
+        await self._pause(stops, missing)
+        for counts in await self._gather(missing, msg.Counts):
+            self._add(counts)
+        end = max(stops[i] for i in self.everyone)
+        await self._synchronize(end)
+        return end, max(end - start, 1e-9)
 
     async def _gather(self, agents: list[int], kind: type) -> list[msg.Message]:
         """One message of ``kind`` from each of ``agents`` (others are handled on the way).
@@ -228,6 +275,19 @@ class Coordinator:
         self.log.samples.append(self.total)
         self.log.policies.append(policy)
         self.log.evi_iterations.append(iterations)
-        announcement = msg.Policy(self.epoch, time, policy, self.transitions.sum(axis=2),
+        if self.on_sync is not None:
+            self.on_sync(self)
+        await self._announce(time)
+
+    async def _announce(self, time: float) -> None:
+        announcement = msg.Policy(self.epoch, time, self.log.policies[-1],
+                                  self.transitions.sum(axis=2),
                                   len(self.everyone) if self.log.lost else None)
         await self.transport.broadcast(self.everyone, announcement)
+
+    def durable_log(self) -> dict:
+        """The log as plain data, for a snapshot."""
+        return {"times": self.log.times, "samples": self.log.samples,
+                "policies": [p.tolist() for p in self.log.policies],
+                "evi_iterations": [int(i) for i in self.log.evi_iterations],
+                "lost": self.log.lost, "everyone": self.everyone}

@@ -328,7 +328,7 @@ def test_to_dict_round_trips() -> None:
         (
             ACTORS + "speed = [1, 2, 3]\n",
             r"run\.speed: unknown key; allowed: algorithms, horizon, agents, seeds, engine, "
-            r"speeds, latency, trigger, period, checkpoints$",
+            r"speeds, latency, trigger, period, checkpoints, mode, topology, broadcast, faults$",
         ),
         (
             BASE.replace('"dist-ucrl", "mod-ucrl2"', '"periodic"'),

@@ -171,6 +171,12 @@ class HttpAgentTransport(Transport):
     def _delay(self, attempt: int) -> float:
         return min(2.0, self.backoff * 2**attempt) * (0.5 + random.random())
 
+    async def to_agent(self, agent: int, message: msg.Message) -> None:
+        raise NotImplementedError("the coordinator's events come from the server")
+
+    async def coordinator_inbox(self) -> msg.Message:
+        raise NotImplementedError("the coordinator reads its inbox on the server")
+
     async def close(self) -> None:
         if self.socket is not None:
             await self.socket.close()

@@ -1,0 +1,1 @@
+"""The HTTP service: a coordinator that real agent processes join over an HTTP API."""

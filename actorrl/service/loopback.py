@@ -1,0 +1,36 @@
+"""``simulate(transport="http")``: a real aiohttp coordinator on loopback and the agents
+as real HTTP clients in the same process."""
+
+from __future__ import annotations
+
+import asyncio
+import secrets
+
+import aiohttp
+from aiohttp import web
+
+from actorrl.result import SimulationResult
+from actorrl.runtime.plan import RunPlan
+from actorrl.service.remote import run_agent
+from actorrl.service.server import CoordinatorService
+
+
+async def run_over_http(plan: RunPlan, host: str = "127.0.0.1") -> SimulationResult:
+    token = secrets.token_urlsafe(16)
+    service = CoordinatorService(plan, token)
+    runner = web.AppRunner(service.app(), access_log=None)
+    await runner.setup()
+    site = web.TCPSite(runner, host, 0)
+    await site.start()
+    port = site._server.sockets[0].getsockname()[1]
+    url = f"http://{host}:{port}"
+    try:
+        connector = aiohttp.TCPConnector(limit=0)
+        async with aiohttp.ClientSession(connector=connector) as session:
+            agents = [asyncio.create_task(run_agent(url, token, session=session))
+                      for _ in range(plan.agents)]
+            await asyncio.gather(*agents)
+            await service.done.wait()
+    finally:
+        await runner.cleanup()
+    return service.result

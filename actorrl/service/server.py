@@ -1,0 +1,334 @@
+"""The coordinator as an aiohttp service: agents join, receive their events, POST their
+messages; the coordinator actor runs once the fleet is complete.
+
+Every request is authenticated with the run's bearer token (401 without one, 403 for a
+wrong one; tokens are never logged) and validated completely before anything changes:
+malformed JSON 400, unacceptable content 422, conflicts with the run's state 409, bodies
+over the cap 413, each with a JSON error. Uploads are idempotent per (agent, epoch), and
+every message per (agent, answered event, kind). With a state file, each upload is
+persisted before it is acknowledged and the coordinator's state at every sync, so a
+killed coordinator restarted on the same file resumes and loses no acknowledged sample.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import contextlib
+import hmac
+import json
+import time
+from pathlib import Path
+
+import msgspec
+from aiohttp import WSMsgType, web
+
+from actorrl.runtime import messages as msg
+from actorrl.runtime.plan import RunPlan
+from actorrl.runtime.transport.http import Envelope, HttpServerTransport
+from actorrl.service import api
+from actorrl.service.store import StateStore
+
+MAX_BODY = 1 << 20
+RESTART_SEQ = 1_000_000_000  # event numbers of the n-th restart start at n * RESTART_SEQ
+
+
+class CoordinatorService:
+    """One run's coordinator behind the HTTP API."""
+
+    def __init__(self, plan: RunPlan, token: str, state: str | Path | None = None,
+                 agent_timeout: float | None = None) -> None:
+        if not token:
+            raise ValueError("a bearer token is required: pass --token or let serve make one")
+        self.plan = plan
+        self.token = token
+        self.transport = HttpServerTransport(plan.agents, protocol=not plan.interleaved)
+        self.coordinator = plan.coordinator(self.transport, agent_timeout)
+        self.store = StateStore(state) if state is not None else None
+        self.joined: set[int] = set()
+        self.last_seen: dict[int, float] = {}
+        self.connected: set[int] = set()
+        self.replies: set[tuple[int, int, str]] = set()
+        self.agent_accounting = api_counters()
+        self.task: asyncio.Task | None = None
+        self.result = None
+        self.done = asyncio.Event()
+        self.restarts = 0
+        self.resume: dict | None = None
+        if self.store is not None:
+            self._load()
+
+    # -- durable state ---------------------------------------------------------------------
+    def _load(self) -> None:
+        store = self.store
+        saved = store.get("plan")
+        mine = msgspec.json.encode(self.plan).decode()
+        if saved is not None and saved != mine:
+            raise ValueError(f"state file {store.path} belongs to another run: use a new "
+                             "file, or the scenario it was made with")
+        store.put("plan", mine)
+        self.restarts = int(store.get("restarts", "-1")) + 1
+        store.put("restarts", str(self.restarts))
+        self.transport.next_seq = [self.restarts * RESTART_SEQ + 1] * self.plan.agents
+        snapshot = store.snapshot(self.plan.n_states, self.plan.n_actions)
+        if snapshot is not None:
+            snapshot["uploads"] = store.uploads(snapshot["epoch"])
+            snapshot["cut"] = store.cut(snapshot["epoch"])
+            self.resume = snapshot
+            self.joined = set(snapshot["log"]["everyone"])  # they will rejoin
+        self.coordinator.on_sync = self._snapshot
+        self.coordinator.on_cut = store.save_cut
+
+    def _snapshot(self, coordinator) -> None:
+        self.store.save_snapshot(coordinator.epoch, coordinator.total,
+                                 coordinator.transitions, coordinator.reward_sums,
+                                 coordinator.durable_log())
+
+    # -- the app ---------------------------------------------------------------------------
+    def app(self) -> web.Application:
+        app = web.Application(client_max_size=MAX_BODY,
+                              middlewares=[self._errors, self._authenticate])
+        app.add_routes([
+            web.post("/v1/join", self.join),
+            web.get("/v1/ws", self.websocket),
+            web.get("/v1/events", self.events),
+            web.post("/v1/progress", self.receive),
+            web.post("/v1/sync", self.receive),
+            web.post("/v1/counts", self.receive),
+            web.post("/v1/report", self.receive),
+            web.get("/v1/policy", self.policy),
+            web.get("/v1/status", self.status),
+            web.get("/v1/metrics", self.metrics),
+            web.get("/v1/openapi.json", self.openapi),
+        ])
+        app.on_shutdown.append(self._shutdown)
+        if self.resume is not None:
+            app.on_startup.append(lambda _: self._start())
+        return app
+
+    @web.middleware
+    async def _errors(self, request: web.Request, handler):
+        try:
+            return await handler(request)
+        except api.Invalid as exc:
+            return _error(exc.status, str(exc))
+        except web.HTTPException as exc:
+            if exc.status < 400:
+                raise
+            reason = exc.text if exc.text and not exc.text.startswith(str(exc.status)) \
+                else exc.reason
+            return _error(exc.status, reason)
+
+    @web.middleware
+    async def _authenticate(self, request: web.Request, handler):
+        if request.path == "/v1/openapi.json":
+            return await handler(request)
+        header = request.headers.get("Authorization", "")
+        if not header.startswith("Bearer "):
+            return _error(401, "missing bearer token: send 'Authorization: Bearer TOKEN'")
+        if not hmac.compare_digest(header[7:].encode(), self.token.encode()):
+            return _error(403, "wrong bearer token")
+        return await handler(request)
+
+    async def _shutdown(self, app: web.Application) -> None:
+        for ws in list(app.get("sockets", ())):
+            await ws.close(code=1001, message=b"coordinator shutting down")
+        if self.task is not None and not self.task.done():
+            self.task.cancel()
+            with contextlib.suppress(asyncio.CancelledError, Exception):
+                await self.task
+        if self.store is not None:
+            self.store.close()
+
+    # -- handlers --------------------------------------------------------------------------
+    async def join(self, request: web.Request) -> web.Response:
+        body = _decode(await request.read(), api.JoinRequest)
+        if body.agent is None:
+            free = [i for i in range(self.plan.agents) if i not in self.joined]
+            if not free:
+                raise api.Invalid(409, f"the fleet of {self.plan.agents} agents is full; "
+                                       "rejoin with your agent id")
+            agent = free[0]
+        else:
+            agent = body.agent
+            if not 0 <= agent < self.plan.agents:
+                raise api.Invalid(422, f"agent must be in 0..{self.plan.agents - 1}, got "
+                                       f"{agent}")
+        self.joined.add(agent)
+        self._seen(agent)
+        if len(self.joined) == self.plan.agents and self.task is None:
+            self._start()
+        return _json(api.JoinResponse(agent, self.plan))
+
+    def _start(self) -> None:
+        self.task = asyncio.get_running_loop().create_task(self._run())
+
+    async def _run(self) -> None:
+        log = await self.coordinator.run(self.resume)
+        self.result = self.plan.result(log, self._accounting(),
+                                       self.coordinator.server_triggers, engine="actors")
+        self.done.set()
+
+    def _accounting(self):
+        accounting = self.transport.accounting
+        for kind, n in self.agent_accounting["messages"].items():
+            accounting.messages[kind] += n
+        for kind, n in self.agent_accounting["bytes"].items():
+            accounting.bytes[kind] += n
+        for kind, n in self.agent_accounting["control"].items():
+            accounting.control_messages[kind] += n
+        return accounting
+
+    async def websocket(self, request: web.Request) -> web.WebSocketResponse:
+        agent, after = self._agent_query(request)
+        ws = web.WebSocketResponse(heartbeat=20.0)
+        await ws.prepare(request)
+        sockets = request.app.setdefault("sockets", set())
+        sockets.add(ws)
+        self.connected.add(agent)
+        try:
+            while not ws.closed:
+                events = self.transport.events_after(agent, after)
+                for seq, data in events:
+                    await ws.send_str(f'{{"seq":{seq},"message":{data.decode()}}}')
+                    after = seq
+                self._seen(agent)
+                waiter = asyncio.ensure_future(self.transport.wait_for_events(agent, after, 30))
+                reader = asyncio.ensure_future(ws.receive())
+                done, _ = await asyncio.wait({waiter, reader},
+                                             return_when=asyncio.FIRST_COMPLETED)
+                if reader in done:
+                    waiter.cancel()
+                    frame = reader.result()
+                    if frame.type in (WSMsgType.CLOSE, WSMsgType.CLOSED, WSMsgType.ERROR):
+                        break
+                else:
+                    reader.cancel()
+        finally:
+            self.connected.discard(agent)
+            sockets.discard(ws)
+        return ws
+
+    async def events(self, request: web.Request) -> web.Response:
+        agent, after = self._agent_query(request)
+        try:
+            timeout = float(request.query.get("timeout", "25"))
+        except ValueError:
+            raise api.Invalid(422, "timeout must be a number of seconds") from None
+        if not 0 <= timeout <= 60:
+            raise api.Invalid(422, f"timeout must be in [0, 60] seconds, got {timeout}")
+        await self.transport.wait_for_events(agent, after, timeout)
+        self._seen(agent)
+        events = [{"seq": seq, "message": json.loads(data)}
+                  for seq, data in self.transport.events_after(agent, after)]
+        return web.json_response({"events": events})
+
+    async def receive(self, request: web.Request) -> web.Response:
+        raw = await request.read()
+        envelope = _decode(raw, Envelope)
+        message = envelope.message
+        endpoint = request.path.rsplit("/", 1)[-1]
+        expected = {"progress": msg.Progress, "sync": msg.SyncRequest, "counts": msg.Counts,
+                    "report": msg.Report}[endpoint]
+        if not isinstance(message, expected):
+            raise api.Invalid(422, f"/v1/{endpoint} takes a {expected.__name__} message, "
+                                   f"not {type(message).__name__}")
+        agent = envelope.agent
+        if agent not in self.joined:
+            raise api.Invalid(409, f"agent {agent} has not joined: POST /v1/join first")
+        if getattr(message, "agent", agent) != agent:
+            raise api.Invalid(422, f"the envelope says agent {agent} but the message says "
+                                   f"{message.agent}")
+        self._seen(agent)
+        key = (agent, envelope.reply_to, message.KIND)
+        if key in self.replies:
+            return _json(api.Ack(True, duplicate=True))
+        api.check_message(message, self.plan, self.coordinator.epoch)
+        if isinstance(message, msg.Counts) and self.store is not None \
+                and not self.store.save_upload(message):
+            self.replies.add(key)
+            return _json(api.Ack(True, duplicate=True))
+        self.replies.add(key)
+        self._count(message, len(raw))
+        self.transport.inbox.put(message)
+        return _json(api.Ack(True))
+
+    async def policy(self, request: web.Request) -> web.Response:
+        c = self.coordinator
+        if not c.log.policies:
+            raise api.Invalid(409, "no policy yet: the run starts when every agent has joined")
+        return _json(api.PolicyView(c.epoch, c.log.times[-1], c.log.policies[-1].tolist(),
+                                    c.transitions.sum(axis=2).tolist()))
+
+    async def status(self, request: web.Request) -> web.Response:
+        c = self.coordinator
+        state = "finished" if self.done.is_set() else "running" if self.task else "waiting"
+        return _json(api.Status(state, self.plan.algorithm, self.plan.agents, len(self.joined),
+                                c.epoch, len(c.log.times), self.plan.horizon, self.restarts))
+
+    async def metrics(self, request: web.Request) -> web.Response:
+        c = self.coordinator
+        accounting = self.transport.accounting
+        lost = {entry["agent"] for entry in c.log.lost}
+        agents = [api.AgentStatus(i, i in self.joined, i in self.connected,
+                                  self.last_seen.get(i), i in lost)
+                  for i in range(self.plan.agents)]
+        messages = dict(accounting.messages)
+        size = dict(accounting.bytes)
+        for kind, n in self.agent_accounting["messages"].items():
+            messages[kind] = messages.get(kind, 0) + n
+        for kind, n in self.agent_accounting["bytes"].items():
+            size[kind] = size.get(kind, 0) + n
+        return _json(api.Metrics(len(c.log.times), messages, size,
+                                 dict(accounting.control_messages), agents))
+
+    async def openapi(self, request: web.Request) -> web.Response:
+        return web.json_response(api.openapi())
+
+    # -- helpers ---------------------------------------------------------------------------
+    def _agent_query(self, request: web.Request) -> tuple[int, int]:
+        try:
+            agent = int(request.query["agent"])
+            after = int(request.query.get("after", "0"))
+        except (KeyError, ValueError):
+            raise api.Invalid(422, "query needs agent=<id> and optionally after=<event "
+                                   "number>, both integers") from None
+        if not 0 <= agent < self.plan.agents or after < 0:
+            raise api.Invalid(422, f"agent must be in 0..{self.plan.agents - 1} and after "
+                                   ">= 0")
+        if agent not in self.joined:
+            raise api.Invalid(409, f"agent {agent} has not joined: POST /v1/join first")
+        return agent, after
+
+    def _seen(self, agent: int) -> None:
+        self.last_seen[agent] = time.time()
+
+    def _count(self, message: msg.Message, size: int) -> None:
+        protocol = message.PROTOCOL and not self.plan.interleaved
+        group = "messages" if protocol else "control"
+        self.agent_accounting[group][message.KIND] = \
+            self.agent_accounting[group].get(message.KIND, 0) + 1
+        if protocol:
+            self.agent_accounting["bytes"][message.KIND] = \
+                self.agent_accounting["bytes"].get(message.KIND, 0) + size
+
+
+def api_counters() -> dict[str, dict[str, int]]:
+    return {"messages": {}, "bytes": {}, "control": {}}
+
+
+def _decode(raw: bytes, kind):
+    try:
+        return msgspec.json.decode(raw, type=kind)
+    except msgspec.ValidationError as exc:
+        raise api.Invalid(422, f"invalid request: {exc}") from None
+    except msgspec.DecodeError as exc:
+        raise api.Invalid(400, f"malformed JSON: {exc}") from None
+
+
+def _json(payload, status: int = 200) -> web.Response:
+    return web.Response(body=msgspec.json.encode(payload), status=status,
+                        content_type="application/json")
+
+
+def _error(status: int, message: str) -> web.Response:
+    return _json(api.Error(message, status), status=status)

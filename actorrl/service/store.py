@@ -1,0 +1,110 @@
+"""The coordinator's durable state in SQLite: a snapshot at every sync, each acknowledged
+upload before its acknowledgement, and each epoch's cut once decided.
+
+A coordinator killed at any moment and restarted on the same file resumes from the last
+snapshot with every acknowledged upload: no acknowledged sample is lost.
+"""
+
+from __future__ import annotations
+
+import json
+import sqlite3
+from pathlib import Path
+
+import numpy as np
+
+from actorrl.runtime import messages as msg
+
+
+class StateStore:
+    """One SQLite file; every write is its own committed transaction."""
+
+    def __init__(self, path: str | Path) -> None:
+        self.path = Path(path)
+        self.db = sqlite3.connect(self.path, isolation_level=None)
+        self.db.execute("PRAGMA journal_mode=WAL")
+        self.db.execute("PRAGMA synchronous=FULL")
+        self.db.executescript(
+            """
+            CREATE TABLE IF NOT EXISTS meta (key TEXT PRIMARY KEY, value TEXT NOT NULL);
+            CREATE TABLE IF NOT EXISTS snapshot (
+                id INTEGER PRIMARY KEY CHECK (id = 1), epoch INTEGER NOT NULL,
+                total INTEGER NOT NULL, transitions BLOB NOT NULL, reward_sums BLOB NOT NULL,
+                log TEXT NOT NULL);
+            CREATE TABLE IF NOT EXISTS uploads (
+                agent INTEGER NOT NULL, epoch INTEGER NOT NULL, steps INTEGER NOT NULL,
+                message BLOB NOT NULL, PRIMARY KEY (agent, epoch));
+            CREATE TABLE IF NOT EXISTS cuts (epoch INTEGER PRIMARY KEY, stops TEXT NOT NULL);
+            """
+        )
+
+    def close(self) -> None:
+        self.db.close()
+
+    # -- meta ----------------------------------------------------------------------------------
+    def get(self, key: str, default: str | None = None) -> str | None:
+        row = self.db.execute("SELECT value FROM meta WHERE key = ?", (key,)).fetchone()
+        return default if row is None else row[0]
+
+    def put(self, key: str, value: str) -> None:
+        self.db.execute("INSERT OR REPLACE INTO meta VALUES (?, ?)", (key, value))
+
+    # -- snapshot ------------------------------------------------------------------------------
+    def save_snapshot(self, epoch: int, total: int, transitions: np.ndarray,
+                      reward_sums: np.ndarray, log: dict) -> None:
+        """The state right after the sync that started ``epoch`` (older uploads go)."""
+        with self.db:
+            self.db.execute("BEGIN")
+            self.db.execute(
+                "INSERT OR REPLACE INTO snapshot VALUES (1, ?, ?, ?, ?, ?)",
+                (epoch, total, transitions.astype(np.int64).tobytes(),
+                 reward_sums.astype(np.float64).tobytes(), json.dumps(log)),
+            )
+            self.db.execute("DELETE FROM uploads WHERE epoch < ?", (epoch,))
+            self.db.execute("DELETE FROM cuts WHERE epoch < ?", (epoch,))
+
+    def snapshot(self, n_states: int, n_actions: int) -> dict | None:
+        row = self.db.execute(
+            "SELECT epoch, total, transitions, reward_sums, log FROM snapshot").fetchone()
+        if row is None:
+            return None
+        epoch, total, transitions, reward_sums, log = row
+        return {
+            "epoch": epoch, "total": total,
+            "transitions": np.frombuffer(transitions, dtype=np.int64)
+            .reshape(n_states, n_actions, n_states).copy(),
+            "reward_sums": np.frombuffer(reward_sums).reshape(n_states, n_actions).copy(),
+            "log": json.loads(log),
+        }
+
+    # -- uploads and cuts ----------------------------------------------------------------------
+    def save_upload(self, counts: msg.Counts) -> bool:
+        """Persist an upload; False if this (agent, epoch) was already acknowledged."""
+        try:
+            self.db.execute("INSERT INTO uploads VALUES (?, ?, ?, ?)",
+                            (counts.agent, counts.epoch, counts.steps, msg.encode(counts)))
+        except sqlite3.IntegrityError:
+            return False
+        return True
+
+    def uploads(self, epoch: int) -> list[msg.Counts]:
+        rows = self.db.execute("SELECT message FROM uploads WHERE epoch = ? ORDER BY agent",
+                               (epoch,)).fetchall()
+        return [msg.decode(row[0]) for row in rows]
+
+    def acknowledged_samples(self) -> int:
+        """Samples in the snapshot plus those of acknowledged uploads not synced yet."""
+        snap = self.db.execute("SELECT epoch, total FROM snapshot").fetchone()
+        if snap is None:
+            return 0
+        pending = self.db.execute("SELECT COALESCE(SUM(steps), 0) FROM uploads WHERE epoch = ?",
+                                  (snap[0],)).fetchone()[0]
+        return int(snap[1] + pending)
+
+    def save_cut(self, epoch: int, stops: dict[int, float]) -> None:
+        self.db.execute("INSERT OR REPLACE INTO cuts VALUES (?, ?)",
+                        (epoch, json.dumps({str(k): v for k, v in stops.items()})))
+
+    def cut(self, epoch: int) -> dict[int, float] | None:
+        row = self.db.execute("SELECT stops FROM cuts WHERE epoch = ?", (epoch,)).fetchone()
+        return None if row is None else {int(k): v for k, v in json.loads(row[0]).items()}
