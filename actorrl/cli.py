@@ -138,3 +138,6 @@ def _execute(runs: list[sweep.RunSpec], jobs: int, name: str) -> list[Simulation
                 raise
             progress.stop()
             fail(str(exc))
+
+
+from actorrl import cli_service  # noqa: E402,F401  (registers serve and agent)

@@ -4,12 +4,16 @@ from __future__ import annotations
 
 import math
 import numbers
+from typing import TYPE_CHECKING
 
 from actorrl.durations import resolve as resolve_durations
 from actorrl.envs import TabularMDP
 from actorrl.learn.evi import DEFAULT_MAX_ITER
 from actorrl.learn.rules import ALGORITHM_RULES
 from actorrl.result import SimulationResult
+
+if TYPE_CHECKING:
+    from actorrl.runtime.plan import RunPlan
 from actorrl.solve import optimal_gain
 
 ALGORITHMS = tuple(ALGORITHM_RULES)
@@ -37,6 +41,7 @@ def simulate(
     faults: object = None,
     checkpoints: int = 200,
     max_evi_iterations: int = DEFAULT_MAX_ITER,
+    _plan_only: bool = False,
 ) -> SimulationResult:
     """Run ``agents`` agents of ``algorithm`` on copies of ``mdp`` up to simulated time ``horizon``.
 
@@ -106,9 +111,10 @@ def simulate(
             )
         return _reference(mdp, algorithm, agents, horizon, seed, period, checkpoints,
                           max_evi_iterations)
+    from actorrl.runtime.plan import RunPlan
     from actorrl.runtime.simulation import simulate_actors
 
-    return simulate_actors(
+    plan = RunPlan.build(
         mdp,
         algorithm=algorithm,
         agents=agents,
@@ -121,8 +127,20 @@ def simulate(
         gain=optimal_gain(mdp),
         max_evi_iterations=max_evi_iterations,
         speed_aware=trigger == "speed-aware",
-        transport=transport,
     )
+    if _plan_only:
+        return plan
+    return simulate_actors(plan, transport=transport)
+
+
+def plan_run(mdp: TabularMDP, **arguments) -> RunPlan:
+    """The validated :class:`~actorrl.runtime.plan.RunPlan` of a central actors run with
+    ``simulate``'s arguments (what ``actorrl serve`` hands to the agents that join)."""
+    arguments = {"engine": "actors", **arguments}
+    if arguments.get("mode", "central") != "central" or arguments["engine"] != "actors":
+        raise ValueError("a served run is a central run on the actor runtime: "
+                         "engine='actors', mode='central'")
+    return simulate(mdp, _plan_only=True, **arguments)
 
 
 def _gossip(mdp, algorithm, agents, horizon, seed, durations, latency, engine, trigger,

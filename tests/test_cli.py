@@ -120,6 +120,52 @@ def test_run_an_actors_scenario_with_speeds_and_latency(tmp_path: Path) -> None:
     assert (saved["engine"], saved["latency"], saved["trigger"]) == ("actors", 1.5, "paper")
 
 
+GOSSIP = """
+name = "gossip"
+[environment]
+kind = "riverswim"
+[run]
+algorithms = ["dist-ucrl"]
+agents = [4]
+seeds = 2
+horizon = 1000
+engine = "actors"
+mode = "gossip"
+topology = ["ring", "grid", [[0, 1], [0, 2], [0, 3]]]
+latency = 0.5
+[run.faults]
+loss = 0.05
+jitter = 0.2
+seed = 3
+"""
+
+
+def test_run_a_gossip_scenario_over_several_topologies(tmp_path: Path) -> None:
+    path = tmp_path / "gossip.toml"
+    path.write_text(GOSSIP)
+    out = tmp_path / "out"
+    result = runner.invoke(app, ["run", str(path), "--out", str(out), "--jobs", "1"])
+    assert result.exit_code == 0, result.output
+    assert {p.name for p in out.iterdir()} == OUTPUTS
+    rows = summary_rows(out)
+    assert [(r["mode"], r["topology"], r["broadcast"], r["seeds"]) for r in rows] == [
+        ("gossip", "ring", "flood", "2"),
+        ("gossip", "grid 2x2", "flood", "2"),
+        ("gossip", "edges 0-1 0-2 0-3", "flood", "2"),
+    ]
+    assert all(float(r["messages_per_round_mean"]) > 0 for r in rows)
+    assert all(float(r["round_latency_mean"]) > 0 for r in rows)
+    with (out / "runs.csv").open() as handle:
+        runs = list(csv.DictReader(handle))
+    assert len(runs) == 6 and {r["policies_agree"] for r in runs} == {"True"}
+    for column in ("network", "broadcast", "messages/round", "grid 2x2", "edges 0-1 0-2 0-3"):
+        assert column in result.stdout
+    assert result.stdout.count(" ring ") == 1
+    saved = json.loads((out / "scenario.json").read_text())["run"]
+    assert saved["mode"] == "gossip" and saved["topology"][2] == [[0, 1], [0, 2], [0, 3]]
+    assert saved["faults"]["loss"] == 0.05 and saved["faults"]["crashes"] == []
+
+
 def test_flags_override_the_file(tmp_path: Path) -> None:
     out = tmp_path / "rs6"
     args = ["run", str(RIVERSWIM6), "--out", str(out), "--seeds", "2", "--horizon", "2000"]
@@ -173,6 +219,22 @@ def test_bad_flags_exit_2_and_write_nothing(
         (
             TINY + 'engine = "actors"\ntrigger = "speed-aware"\n',
             r"run\.trigger: trigger 'speed-aware' is a variant of 'dist-ucrl'",
+        ),
+        (TINY + 'mode = "gossip"\n', r"run\.engine: mode 'gossip' runs on the asyncio actor"),
+        (
+            TINY + 'engine = "actors"\nmode = "gossip"\n',
+            r"run\.algorithms\[1\]: mode 'gossip' runs dist-UCRL, got 'mod-ucrl2'",
+        ),
+        (TINY + 'topology = "ring"\n', r"run\.topology: only used by mode 'gossip'"),
+        (
+            GOSSIP.replace("[[0, 1], [0, 2], [0, 3]]", "[[0, 1], [2, 3]]"),
+            r"run\.topology\[2\]: with 4 agents: topology 'edges' is not connected: its "
+            r"components are \[0, 1\]; \[2, 3\]",
+        ),
+        (
+            GOSSIP + "crashes = [[0, 10]]\n",
+            r"run\.faults\.crashes: on the edge list with 4 agents the peers left after the "
+            r"crashes \[0\] would not be connected",
         ),
     ],
 )

@@ -10,10 +10,9 @@ from actorrl.runtime.plan import RunPlan
 from actorrl.runtime.transport.queue import QueueTransport
 
 
-def simulate_actors(mdp, *, transport: str = "queue", **plan_arguments) -> SimulationResult:
-    """Run the actor runtime in simulated time (arguments validated): over in-process
-    mailboxes, or over HTTP on loopback (``transport="http"``)."""
-    plan = RunPlan.build(mdp, **plan_arguments)
+def simulate_actors(plan: RunPlan, *, transport: str = "queue") -> SimulationResult:
+    """Run the actor runtime in simulated time: over in-process mailboxes, or over HTTP on
+    loopback (``transport="http"``)."""
     if transport == "http":
         from actorrl.service.loopback import run_over_http
 

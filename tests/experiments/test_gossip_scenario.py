@@ -173,7 +173,7 @@ def test_overrides_keep_and_recheck_the_network() -> None:
          r"got \[0, true\]$"),
         (GOSSIP + 'topology = [[0, "1"]]\n', r"run\.topology\[0\]: an edge .*got \[0, \"1\"\]$"),
         (GOSSIP + "topology = [[0, 1, 2]]\n", r"run\.topology\[0\]: an edge is a pair"),
-        (GOSSIP + "topology = [[0, 1], []]\n", r"run\.topology\[1\]: an edge is a pair .*got \[\]$"),
+        (GOSSIP + "topology = [[0, 1], []]\n", r"run\.topology\[1\]: an edge .*got \[\]$"),
         (GOSSIP + "topology = [[0, 1], [-1, 2]]\n", r"run\.topology\[1\]: an edge is a pair"),
         (GOSSIP + 'topology = ["ring", [[0, 1], [1, 2], [2, 3.5]]]\n',
          r"^s\.toml: run\.topology\[1\]\[2\]: an edge is a pair"),
@@ -484,7 +484,8 @@ def test_ucrl2_in_gossip_mode_keeps_its_name() -> None:
 
 
 def test_a_crash_fault_in_a_sweep_is_reported() -> None:
-    text = GOSSIP.replace("agents = [4]", "agents = [6]").replace("seeds = 2", "seeds = 1")
+    # the settings of tests/runtime/test_gossip.py's crash test (seed 2)
+    text = GOSSIP.replace("agents = [4]", "agents = [6]").replace("seeds = 2", "seeds = [2]")
     text = text.replace("horizon = 1500", "horizon = 3000")
     text += 'topology = "ring"\nlatency = 1.0\n[run.faults]\ncrashes = [[2, 800]]\n'
     text += "peer_timeout = 5\nloss = 0.05\nseed = 1\n"

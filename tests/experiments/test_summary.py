@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import itertools
 import math
 
@@ -131,3 +132,49 @@ def test_run_record_has_final_values() -> None:
     assert record["sync_rounds"] == 4
     assert record["messages"] == 22
     assert record["steps"] == 200
+
+
+def fake_gossip(topology: str, broadcast: str, seed: int, final: float) -> SimulationResult:
+    result = fake_result("dist-ucrl", 4, seed, final)
+    details = {"topology": topology, "broadcast": broadcast,
+               "round_latency": np.array([1.0, 3.0]), "policies_agree": True, "failures": []}
+    return dataclasses.replace(result, engine="actors", mode="gossip", details=details,
+                               bytes={"counts": 500})
+
+
+def test_gossip_rows_are_grouped_by_topology_and_broadcast() -> None:
+    results = [
+        fake_gossip("ring", "flood", 0, 10.0),
+        fake_gossip("grid 2x2", "flood", 0, 12.0),
+        fake_gossip("ring", "spanning-tree", 0, 14.0),
+        fake_gossip("ring", "flood", 1, 20.0),
+        fake_result("dist-ucrl", 4, 0, 30.0),
+    ]
+    rows = summarize(results)
+    assert [(r.mode, r.topology, r.broadcast, r.seeds) for r in rows] == [
+        ("gossip", "ring", "flood", 2),
+        ("gossip", "grid 2x2", "flood", 1),
+        ("gossip", "ring", "spanning-tree", 1),
+        ("central", None, None, 1),
+    ]
+    ring = rows[0]
+    assert ring.regret_mean == 15.0
+    # 42 messages and 500 bytes over 2 (seed 0) and 3 (seed 1) rounds after the first
+    assert ring.messages_per_round_mean == pytest.approx((42 / 2 + 42 / 3) / 2)
+    assert ring.bytes_per_round_mean == pytest.approx((500 / 2 + 500 / 3) / 2)
+    assert ring.round_latency_mean == 2.0
+    assert rows[3].round_latency_mean is None and rows[3].bytes_per_round_mean == 0.0
+    record = run_record(results[0])
+    assert (record["mode"], record["topology"], record["broadcast"]) == ("gossip", "ring", "flood")
+    assert record["messages_per_round"] == 21.0 and record["round_latency_mean"] == 2.0
+    assert (record["policies_agree"], record["failures"]) == (True, 0)
+
+
+def test_a_single_round_has_no_per_round_rate() -> None:
+    result = fake_result("dist-ucrl", 1, 0, 1.0)
+    single = dataclasses.replace(result, sync_times=np.zeros(1), sync_samples=np.zeros(1),
+                                 policies=np.zeros((1, 6), dtype=np.int64),
+                                 evi_iterations=np.ones(1, dtype=np.int64))
+    (row,) = summarize([single])
+    assert row.messages_per_round_mean is None and row.bytes_per_round_mean is None
+    assert run_record(single)["messages_per_round"] is None

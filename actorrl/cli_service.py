@@ -1,0 +1,141 @@
+"""``actorrl serve`` and ``actorrl agent``: the HTTP coordinator and a remote agent."""
+
+from __future__ import annotations
+
+import asyncio
+import os
+import secrets
+import signal
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+from actorrl.cli import app, fail
+from actorrl.experiments import scenario as scenarios
+from actorrl.experiments import sweep
+
+TOKEN_ENV = "ACTORRL_TOKEN"
+
+
+@app.command("serve")
+def serve(
+    scenario: Annotated[Path, typer.Option("--scenario", "-s", metavar="FILE",
+                                           help="Scenario file (TOML): the served run is "
+                                                "its first algorithm, agent count and seed "
+                                                "unless the flags below pick another.")],
+    host: Annotated[str, typer.Option(help="Address to listen on.")] = "127.0.0.1",
+    port: Annotated[int, typer.Option(help="Port to listen on (0: any free port).")] = 8750,
+    token: Annotated[str | None, typer.Option(
+        help=f"Bearer token agents must send (default: ${TOKEN_ENV}, else a new random "
+             "token printed once).")] = None,
+    state: Annotated[Path | None, typer.Option(
+        help="SQLite file for the coordinator's state; restarting on the same file "
+             "resumes the run.")] = None,
+    algorithm: Annotated[str | None, typer.Option(help="Algorithm of the scenario to serve.")
+                         ] = None,
+    agents: Annotated[int | None, typer.Option(help="Fleet size M (one of the scenario's).")
+                      ] = None,
+    seed: Annotated[int | None, typer.Option(help="Seed (one of the scenario's).")] = None,
+    agent_timeout: Annotated[float, typer.Option(
+        help="Seconds an awaited agent may stay silent before it is declared lost.")
+    ] = 30.0,
+) -> None:
+    """Run an HTTP coordinator that remote agents join (see docs/http.md)."""
+    from aiohttp import web
+
+    from actorrl.service.server import CoordinatorService
+    from actorrl.simulate import plan_run
+
+    run = _pick_run(scenario, algorithm, agents, seed)
+    if not 0 <= port <= 65535:
+        fail(f"--port must be in 0..65535, got {port}")
+    if agent_timeout <= 0:
+        fail(f"--agent-timeout must be > 0 seconds, got {agent_timeout:g}")
+    given = token or os.environ.get(TOKEN_ENV)
+    secret = given or secrets.token_urlsafe(24)
+    try:
+        plan = plan_run(run.environment.build(), **run.simulate_kwargs())
+        service = CoordinatorService(plan, secret, state, agent_timeout=agent_timeout)
+    except ValueError as exc:
+        fail(str(exc))
+
+    async def main() -> None:
+        runner = web.AppRunner(service.app(), access_log=None, shutdown_timeout=5.0)
+        await runner.setup()
+        site = web.TCPSite(runner, host, port)
+        await site.start()
+        bound = site._server.sockets[0].getsockname()[1]
+        typer.echo(f"serving {run.label()} for {plan.agents} agents on "
+                   f"http://{host}:{bound}", err=True)
+        if not given:
+            typer.echo(f"token: {secret}")
+        stop = asyncio.Event()
+        loop = asyncio.get_running_loop()
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            loop.add_signal_handler(sig, stop.set)
+        done = asyncio.ensure_future(service.done.wait())
+        halt = asyncio.ensure_future(stop.wait())
+        await asyncio.wait({done, halt}, return_when=asyncio.FIRST_COMPLETED)
+        if service.done.is_set():
+            await asyncio.sleep(0.5)  # let the agents read their last acknowledgements
+            res = service.result
+            typer.echo(f"finished: {res.sync_rounds} sync rounds, per-agent regret "
+                       f"{res.average_regret[-1]:.1f} at T = {res.horizon:g}")
+        await runner.cleanup()
+
+    asyncio.run(main())
+
+
+@app.command("agent")
+def agent(
+    url: Annotated[str, typer.Option(help="The coordinator's base URL, "
+                                          "e.g. http://127.0.0.1:8750.")],
+    token: Annotated[str | None, typer.Option(
+        help=f"Bearer token (default: ${TOKEN_ENV}).")] = None,
+    agent_id: Annotated[int | None, typer.Option(
+        "--agent", help="Rejoin as this agent id (default: take a free slot).")] = None,
+    seconds_per_step: Annotated[float, typer.Option(
+        help="Wall-clock seconds per unit of simulated time (0: as fast as the coordinator "
+             "allows).")] = 0.0,
+    retries: Annotated[int, typer.Option(
+        help="Retries (exponential backoff) before giving the coordinator up.")] = 8,
+) -> None:
+    """Run a remote agent process that joins a coordinator and steps its own environment."""
+    from actorrl.runtime.transport.http import ApiError, CoordinatorGone
+    from actorrl.service.remote import run_agent
+
+    secret = token or os.environ.get(TOKEN_ENV)
+    if not secret:
+        fail(f"a bearer token is required: pass --token or set ${TOKEN_ENV}")
+    if seconds_per_step < 0 or retries < 0:
+        fail("--seconds-per-step and --retries must be >= 0")
+    try:
+        report = asyncio.run(run_agent(url, secret, agent=agent_id,
+                                       seconds_per_unit=seconds_per_step, retries=retries))
+    except CoordinatorGone as exc:
+        typer.echo(f"error: {exc}", err=True)
+        raise typer.Exit(1) from None
+    except ApiError as exc:
+        typer.echo(f"error: the coordinator refused: {exc}", err=True)
+        raise typer.Exit(1) from None
+    typer.echo(f"agent {report.agent}: {report.steps} steps, {report.triggers} sync "
+               f"requests, regret {report.regret[-1]:.1f}")
+
+
+def _pick_run(path: Path, algorithm: str | None, agents: int | None,
+              seed: int | None) -> sweep.RunSpec:
+    try:
+        spec = scenarios.load(path)
+    except scenarios.ScenarioError as exc:
+        fail(str(exc))
+    runs = sweep.expand(spec)
+    chosen = [r for r in runs
+              if (algorithm is None or r.algorithm == algorithm)
+              and (agents is None or r.agents == agents)
+              and (seed is None or r.seed == seed)]
+    if not chosen:
+        have = sorted({(r.algorithm, r.agents, r.seed) for r in runs})
+        fail(f"no run of {path} has algorithm={algorithm}, agents={agents}, seed={seed}; "
+             f"it has (algorithm, agents, seed) in {have[:8]}")
+    return chosen[0]
