@@ -250,26 +250,28 @@ def render_table(rows: Sequence[SummaryRow], title: str | None = None) -> Table:
     """A rich table of the rows: per-agent regret at T with its 95% CI, rounds, messages.
 
     When a row is a gossip run, the table adds its network (``central`` for the
-    coordinator, else the topology), the broadcast and the messages per sync round.
+    coordinator, else the topology, with ``(tree)`` for the spanning-tree broadcast) and
+    the messages per sync round.
     """
     gossip = any(row.mode == "gossip" for row in rows)
     table = Table(title=title, box=box.SIMPLE_HEAD)
+    # with the network column the table may be too wide: only the network then wraps
+    numbers = {"justify": "right", "no_wrap": gossip}
     table.add_column("algorithm", no_wrap=True)
-    table.add_column("M", justify="right")
+    table.add_column("M", **numbers)
     if gossip:
         table.add_column("network", overflow="fold")
-        table.add_column("broadcast", no_wrap=True)
-    table.add_column("seeds", justify="right")
-    table.add_column("T", justify="right")
-    table.add_column("regret/agent", justify="right")
-    table.add_column("95% CI", justify="right")
-    table.add_column("sync rounds", justify="right")
-    table.add_column("Thm 2 bound", justify="right")
-    table.add_column("messages", justify="right")
+    table.add_column("seeds", **numbers)
+    table.add_column("T", **numbers)
+    table.add_column("regret/agent", **numbers)
+    table.add_column("95% CI", **numbers)
+    table.add_column("sync rounds", **numbers)
+    table.add_column("Thm 2 bound", **numbers)
+    table.add_column("messages", **numbers)
     if gossip:
-        table.add_column("messages/round", justify="right")
+        table.add_column("msgs/round", **numbers)
     for row in rows:
-        network = [row.topology or row.mode, row.broadcast or ""] if gossip else []
+        network = [_network(row)] if gossip else []
         rate = row.messages_per_round_mean
         extra = [("" if rate is None else f"{rate:.1f}")] if gossip else []
         table.add_row(
@@ -286,6 +288,14 @@ def render_table(rows: Sequence[SummaryRow], title: str | None = None) -> Table:
             *extra,
         )
     return table
+
+
+def _network(row: SummaryRow) -> str:
+    """``central``, or a gossip row's topology (``ring (tree)`` with the spanning tree)."""
+    if row.mode != "gossip":
+        return row.mode
+    name = row.topology or "?"
+    return f"{name} (tree)" if row.broadcast == "spanning-tree" else name
 
 
 def _time(t: float) -> str:

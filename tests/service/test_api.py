@@ -1,0 +1,183 @@
+"""The HTTP API: authentication, validation without state change, idempotency, OpenAPI."""
+
+from __future__ import annotations
+
+import json
+
+import jsonschema
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+from service_support import AUTH, TOKEN, small_plan
+
+from actorrl.runtime import messages as msg
+from actorrl.service.api import openapi
+
+
+async def join(client, agent=None):
+    response = await client.post("/v1/join", json={"agent": agent}, headers=AUTH)
+    assert response.status == 200, await response.text()
+    return await response.json()
+
+
+def state(service):
+    c = service.coordinator
+    return (c.total, c.transitions.tobytes(), c.reward_sums.tobytes(), len(service.replies),
+            len(service.transport.inbox), c.epoch, tuple(sorted(service.joined)))
+
+
+async def test_requests_need_the_bearer_token(service_client):
+    _service, client = service_client
+    response = await client.get("/v1/status")
+    assert response.status == 401
+    assert "missing bearer token" in (await response.json())["error"]
+    response = await client.get("/v1/status", headers={"Authorization": "Bearer nope"})
+    assert response.status == 403 and (await response.json()) == {"error": "wrong bearer token",
+                                                                  "status": 403}
+    assert (await client.get("/v1/status", headers=AUTH)).status == 200
+    assert (await client.get("/v1/openapi.json")).status == 200  # the document is public
+
+
+async def test_join_assigns_slots_and_refuses_a_full_fleet(service_client):
+    service, client = service_client
+    first = await join(client)
+    assert first["agent"] == 0 and first["plan"]["agents"] == 2
+    assert len(first["plan"]["transitions"]) == 6
+    assert service.task is None  # the run starts when the fleet is complete
+    assert (await join(client))["agent"] == 1
+    assert service.task is not None
+    response = await client.post("/v1/join", json={}, headers=AUTH)
+    assert response.status == 409 and "full" in (await response.json())["error"]
+    assert (await join(client, agent=1))["agent"] == 1  # rejoining is fine
+    response = await client.post("/v1/join", json={"agent": 7}, headers=AUTH)
+    assert response.status == 422
+
+
+def counts_body(agent=0, epoch=0, reply_to=1, rows=((0, 1, 1, 2),), pairs=((0, 1),),
+                sums=(1.0,), steps=2):
+    return {"agent": agent, "reply_to": reply_to,
+            "message": {"type": "Counts", "epoch": epoch, "agent": agent, "steps": steps,
+                        "transitions": [list(r) for r in rows], "pairs": [list(p) for p in pairs],
+                        "reward_sums": list(sums)}}
+
+
+@pytest.mark.parametrize(
+    ("body", "status", "text"),
+    [
+        (b"{not json", 400, "malformed JSON"),
+        (json.dumps({"agent": 0}).encode(), 422, "invalid request"),
+        (json.dumps(counts_body(rows=((0, 9, 1, 2),))).encode(), 422, "outside S = 6, A = 2"),
+        (json.dumps(counts_body(rows=((0, 1, 1, -2),), steps=-2)).encode(), 422, "steps must"),
+        (json.dumps(counts_body(rows=((0, 1, 1, 0),), steps=0)).encode(), 422, "counts are >= 1"),
+        (json.dumps(counts_body(steps=3)).encode(), 422, "steps = 3 but the transitions count 2"),
+        (json.dumps(counts_body(sums=(5.0,))).encode(), 422, "not in [0, 2]"),
+        (json.dumps(counts_body(pairs=((3, 0),))).encode(), 422, "has no transition"),
+        (json.dumps(counts_body(sums=())).encode(), 422, "1 pairs but 0 reward sums"),
+        (json.dumps(counts_body(epoch=5)).encode(), 409, "current epoch is 0"),
+        (json.dumps(counts_body(agent=1)).encode(), 409, "has not joined"),
+        (json.dumps({**counts_body(), "message": {"type": "Pause", "epoch": 0, "until": 1.0}}
+                    ).encode(), 422, "takes a Counts message"),
+    ],
+)
+async def test_invalid_uploads_are_rejected_and_change_nothing(service_client, body, status,
+                                                               text):
+    service, client = service_client
+    await join(client)
+    before = state(service)
+    response = await client.post("/v1/counts", data=body,
+                                 headers={**AUTH, "Content-Type": "application/json"})
+    assert response.status == status
+    payload = await response.json()
+    assert text in payload["error"] and payload["status"] == status
+    assert state(service) == before
+
+
+async def test_oversized_bodies_get_413(service_client):
+    service, client = service_client
+    await join(client)
+    before = state(service)
+    response = await client.post("/v1/counts", data=b"x" * (2 << 20), headers=AUTH)
+    assert response.status == 413 and (await response.json())["status"] == 413
+    assert state(service) == before
+
+
+async def test_uploads_are_idempotent(service_client):
+    service, client = service_client
+    await join(client)
+    first = await client.post("/v1/counts", json=counts_body(), headers=AUTH)
+    assert await first.json() == {"ok": True, "duplicate": False}
+    again = await client.post("/v1/counts", json=counts_body(), headers=AUTH)
+    assert await again.json() == {"ok": True, "duplicate": True}
+    assert len(service.transport.inbox) == 1
+
+
+async def test_bad_queries_are_rejected(service_client):
+    _, client = service_client
+    await join(client)
+    for query in ("", "?agent=x", "?agent=5", "?agent=0&after=-1", "?agent=0&timeout=99"):
+        response = await client.get("/v1/events" + query, headers=AUTH)
+        assert response.status == 422, query
+    response = await client.get("/v1/events?agent=1", headers=AUTH)
+    assert response.status == 409
+
+
+@settings(max_examples=60, deadline=None,
+          suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(st.recursive(st.none() | st.booleans() | st.integers(-3, 10**12) | st.floats()
+                    | st.text(max_size=8),
+                    lambda inner: st.lists(inner, max_size=4)
+                    | st.dictionaries(st.sampled_from(["agent", "reply_to", "message", "type",
+                                                       "epoch", "steps", "transitions"]), inner,
+                                      max_size=5),
+                    max_leaves=12),
+       st.sampled_from(["counts", "sync", "progress", "report", "join"]))
+async def test_fuzzed_bodies_never_5xx_and_never_change_state(service_client, body, endpoint):
+    service, client = service_client
+    if not service.joined:
+        await join(client)
+    before = state(service)
+    response = await client.post(f"/v1/{endpoint}", data=json.dumps(body),
+                                 headers={**AUTH, "Content-Type": "application/json"})
+    assert response.status < 500
+    if response.status != 200:
+        assert state(service) == before
+
+
+async def test_every_route_is_documented_and_responses_match_the_schemas(service_client):
+    service, client = service_client
+    document = openapi()
+    routes = {r.resource.canonical for r in service.app().router.routes()}
+    assert routes == set(document["paths"])
+    schemas = document["components"]["schemas"]
+
+    def check(payload, name):
+        schema = {**schemas[name], "components": {"schemas": schemas}}
+        jsonschema.validate(payload, json.loads(json.dumps(schema)),
+                            cls=jsonschema.Draft202012Validator)
+
+    joined = await join(client)
+    check(joined, "JoinResponse")
+    await join(client)
+    for path, name in [("/v1/status", "Status"), ("/v1/metrics", "Metrics")]:
+        response = await client.get(path, headers=AUTH)
+        check(await response.json(), name)
+    events = await (await client.get("/v1/events?agent=0&timeout=2", headers=AUTH)).json()
+    check(events, "EventList")
+    for event in events["events"]:
+        check(event, "Event")
+    response = await client.get("/v1/policy", headers=AUTH)
+    check(await response.json(), "PolicyView")
+    upload = await client.post("/v1/counts", json=counts_body(epoch=0, reply_to=99), headers=AUTH)
+    check(await upload.json(), "Ack")
+    check(await (await client.get("/v1/status")).json(), "Error")
+
+
+def test_the_plan_survives_json():
+    import msgspec
+
+    from actorrl.runtime.plan import RunPlan
+
+    plan = small_plan()
+    assert msgspec.json.decode(msgspec.json.encode(plan), type=RunPlan) == plan
+    assert TOKEN not in msgspec.json.encode(plan).decode()
+    assert msg.decode(msg.encode(msg.Policy(0, 0.0, [0], [[0, 0]], 3))).agents == 3
