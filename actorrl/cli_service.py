@@ -77,6 +77,9 @@ def serve(
         done = asyncio.ensure_future(service.done.wait())
         halt = asyncio.ensure_future(stop.wait())
         await asyncio.wait({done, halt}, return_when=asyncio.FIRST_COMPLETED)
+        if service.error is not None:
+            await runner.cleanup()
+            fail(f"the coordinator stopped: {service.error!r}")
         if service.done.is_set():
             await asyncio.sleep(0.5)  # let the agents read their last acknowledgements
             res = service.result

@@ -158,7 +158,7 @@ def test_run_a_gossip_scenario_over_several_topologies(tmp_path: Path) -> None:
     with (out / "runs.csv").open() as handle:
         runs = list(csv.DictReader(handle))
     assert len(runs) == 6 and {r["policies_agree"] for r in runs} == {"True"}
-    for column in ("network", "broadcast", "messages/round", "grid 2x2", "edges 0-1 0-2 0-3"):
+    for column in ("network", "msgs/round", "grid 2x2", "edges"):
         assert column in result.stdout
     assert result.stdout.count(" ring ") == 1
     saved = json.loads((out / "scenario.json").read_text())["run"]

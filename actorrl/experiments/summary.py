@@ -256,7 +256,7 @@ def render_table(rows: Sequence[SummaryRow], title: str | None = None) -> Table:
     gossip = any(row.mode == "gossip" for row in rows)
     table = Table(title=title, box=box.SIMPLE_HEAD)
     # with the network column the table may be too wide: only the network then wraps
-    numbers = {"justify": "right", "no_wrap": gossip}
+    numbers: dict[str, Any] = {"justify": "right", "no_wrap": gossip}
     table.add_column("algorithm", no_wrap=True)
     table.add_column("M", **numbers)
     if gossip:

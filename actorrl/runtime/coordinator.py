@@ -119,6 +119,7 @@ class Coordinator:
             else:
                 window *= 2.0
                 until = min(T, until + window)
+                active = list(self.everyone)
         stops = {i: min(triggers.get(i, math.inf), target) for i in self.everyone}
         end = max(stops.values())  # every agent has paused: the sync happens now
         if not triggers or end >= T:
@@ -174,7 +175,7 @@ class Coordinator:
         With an ``agent_timeout`` (wall-clock seconds), agents silent for that long are
         declared lost: they leave the fleet and the run goes on without them.
         """
-        waiting = set(agents)
+        waiting = set(agents) & set(self.everyone)
         got: list[msg.Message] = []
         while waiting:
             try:

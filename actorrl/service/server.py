@@ -47,10 +47,12 @@ class CoordinatorService:
         self.joined: set[int] = set()
         self.last_seen: dict[int, float] = {}
         self.connected: set[int] = set()
+        self.sockets: set[web.WebSocketResponse] = set()
         self.replies: set[tuple[int, int, str]] = set()
         self.agent_accounting = api_counters()
         self.task: asyncio.Task | None = None
         self.result = None
+        self.error: Exception | None = None
         self.done = asyncio.Event()
         self.restarts = 0
         self.resume: dict | None = None
@@ -102,8 +104,11 @@ class CoordinatorService:
         ])
         app.on_shutdown.append(self._shutdown)
         if self.resume is not None:
-            app.on_startup.append(lambda _: self._start())
+            app.on_startup.append(self._resume_on_startup)
         return app
+
+    async def _resume_on_startup(self, app: web.Application) -> None:
+        self._start()  # a restarted coordinator goes on at once; agents rejoin
 
     @web.middleware
     async def _errors(self, request: web.Request, handler):
@@ -130,7 +135,7 @@ class CoordinatorService:
         return await handler(request)
 
     async def _shutdown(self, app: web.Application) -> None:
-        for ws in list(app.get("sockets", ())):
+        for ws in list(self.sockets):
             await ws.close(code=1001, message=b"coordinator shutting down")
         if self.task is not None and not self.task.done():
             self.task.cancel()
@@ -163,10 +168,14 @@ class CoordinatorService:
         self.task = asyncio.get_running_loop().create_task(self._run())
 
     async def _run(self) -> None:
-        log = await self.coordinator.run(self.resume)
-        self.result = self.plan.result(log, self._accounting(),
-                                       self.coordinator.server_triggers, engine="actors")
-        self.done.set()
+        try:
+            log = await self.coordinator.run(self.resume)
+            self.result = self.plan.result(log, self._accounting(),
+                                           self.coordinator.server_triggers, engine="actors")
+        except Exception as exc:  # reported by `serve`, never swallowed
+            self.error = exc
+        finally:
+            self.done.set()
 
     def _accounting(self):
         accounting = self.transport.accounting
@@ -182,7 +191,7 @@ class CoordinatorService:
         agent, after = self._agent_query(request)
         ws = web.WebSocketResponse(heartbeat=20.0)
         await ws.prepare(request)
-        sockets = request.app.setdefault("sockets", set())
+        sockets = self.sockets
         sockets.add(ws)
         self.connected.add(agent)
         try:

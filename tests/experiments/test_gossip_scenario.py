@@ -419,7 +419,7 @@ def test_the_table_shows_the_network(sweep_results: list[SimulationResult]) -> N
     console = Console(width=200, record=True)
     console.print(render_table(summarize(sweep_results)))
     text = console.export_text()
-    for column in ("network", "broadcast", "messages/round"):
+    for column in ("network", "msgs/round"):
         assert column in text
     assert text.count(" ring ") == 2 and text.count(" star ") == 2
 

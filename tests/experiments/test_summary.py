@@ -178,3 +178,20 @@ def test_a_single_round_has_no_per_round_rate() -> None:
     (row,) = summarize([single])
     assert row.messages_per_round_mean is None and row.bytes_per_round_mean is None
     assert run_record(single)["messages_per_round"] is None
+
+
+def test_the_table_names_the_network_of_mixed_rows() -> None:
+    from rich.console import Console
+
+    rows = summarize([
+        fake_result("dist-ucrl", 4, 0, 30.0),
+        fake_gossip("ring", "flood", 0, 10.0),
+        fake_gossip("ring", "spanning-tree", 0, 14.0),
+    ])
+    console = Console(width=120, record=True)
+    console.print(render_table(rows))
+    lines = console.export_text().splitlines()
+    assert "network" in lines[1] and "msgs/round" in lines[1] and "regret/agent" in lines[1]
+    assert [line.split()[2] for line in lines[3:6]] == ["central", "ring", "ring"]
+    assert "(tree)" in "".join(lines[5:7])  # the spanning-tree row (it may wrap)
+    assert lines[4].split()[-1] == "21.0"  # 42 messages over 2 rounds

@@ -75,3 +75,11 @@ async def test_wall_clock_waits_the_scaled_remaining_time(monkeypatch):
     assert waited == [pytest.approx(0.5)]
     with pytest.raises(ValueError, match="seconds_per_unit"):
         WallClock(0.0)
+
+
+async def test_a_cancelled_get_leaves_the_mailbox_usable():
+    box: Mailbox[int] = Mailbox()
+    with pytest.raises(TimeoutError):
+        await asyncio.wait_for(box.get(), 0)
+    box.put(3)
+    assert await box.get() == 3

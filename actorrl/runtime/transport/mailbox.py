@@ -30,8 +30,12 @@ class Mailbox(Generic[T]):
         if not self._items:
             if self._waiter is not None:
                 raise RuntimeError("a Mailbox has a single consumer")
-            self._waiter = asyncio.get_running_loop().create_future()
-            await self._waiter
+            waiter = self._waiter = asyncio.get_running_loop().create_future()
+            try:
+                await waiter
+            finally:  # cancelled (a timeout): the next get may wait again
+                if self._waiter is waiter:
+                    self._waiter = None
         return self._items.popleft()
 
     def __len__(self) -> int:

@@ -1,0 +1,181 @@
+"""Real processes: ``actorrl serve`` and ``actorrl agent`` subprocesses on loopback."""
+
+from __future__ import annotations
+
+import os
+import re
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import aiohttp
+import numpy as np
+import pytest
+from service_support import AUTH, TOKEN
+
+import actorrl
+from actorrl.service.store import StateStore
+
+CLI = [str(Path(sys.executable).parent / "actorrl")]
+SCENARIO = """
+name = "fleet"
+[environment]
+kind = "riverswim"
+[run]
+algorithms = ["dist-ucrl"]
+agents = [{agents}]
+seeds = 1
+horizon = {horizon}
+engine = "actors"
+"""
+
+
+def start_server(tmp_path, agents, horizon, *extra, port=0):
+    path = tmp_path / "fleet.toml"
+    path.write_text(SCENARIO.format(agents=agents, horizon=horizon))
+    env = {**os.environ, "ACTORRL_TOKEN": TOKEN}
+    server = subprocess.Popen([*CLI, "serve", "-s", str(path), "--port", str(port), *extra],
+                              stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
+    line = server.stderr.readline()
+    match = re.search(r"on http://127\.0\.0\.1:(\d+)", line)
+    assert match, line + server.stderr.read()
+    return server, int(match.group(1))
+
+
+def start_agents(port, count, *extra):
+    env = {**os.environ, "ACTORRL_TOKEN": TOKEN}
+    return [subprocess.Popen([*CLI, "agent", "--url", f"http://127.0.0.1:{port}", *extra],
+                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
+            for _ in range(count)]
+
+
+def status(port):
+    import asyncio
+
+    async def get():
+        async with aiohttp.ClientSession() as session, session.get(
+                f"http://127.0.0.1:{port}/v1/status", headers=AUTH) as response:
+            return await response.json()
+
+    try:
+        return asyncio.run(get())
+    except aiohttp.ClientError:
+        return None
+
+
+def finish(processes, timeout=120):
+    outputs = []
+    for process in processes:
+        out, err = process.communicate(timeout=timeout)
+        outputs.append((process.returncode, out, err))
+    return outputs
+
+
+def reference(agents, horizon):
+    return actorrl.simulate(actorrl.envs.riverswim(6), agents=agents, horizon=horizon, seed=0,
+                            engine="actors")
+
+
+def test_four_agent_processes_complete_a_run_equal_to_in_process(tmp_path):
+    server, port = start_server(tmp_path, 4, 5000)
+    agents = start_agents(port, 4)
+    results = finish(agents)
+    (code, out, err), = finish([server])
+    assert code == 0, err
+    assert all(rc == 0 for rc, _, _ in results), [e for _, _, e in results]
+    ref = reference(4, 5000)
+    assert f"finished: {ref.sync_rounds} sync rounds" in out
+    assert f"per-agent regret {ref.average_regret[-1]:.1f}" in out
+    lines = sorted(o.strip() for _, o, _ in results)
+    for i in range(4):
+        assert f"agent {i}: 5000 steps, {ref.triggers[i]} sync requests, regret " \
+               f"{ref.regret[i, -1]:.1f}" in lines
+    assert TOKEN not in out + err  # the token given by the environment is never echoed
+
+
+def test_a_killed_coordinator_restarts_and_loses_no_acknowledged_sample(tmp_path):
+    state = tmp_path / "state.sqlite"
+    server, port = start_server(tmp_path, 4, 30000, "--state", str(state))
+    agents = start_agents(port, 4, "--retries", "14")
+    deadline = time.time() + 60
+    while (s := status(port)) is None or s["rounds"] < 40:
+        assert time.time() < deadline, "the run did not start"
+        time.sleep(0.05)
+    server.send_signal(signal.SIGKILL)
+    server.wait()
+    store = StateStore(state)
+    acknowledged = store.acknowledged_samples()
+    store.close()
+    assert acknowledged > 0
+    server, _ = start_server(tmp_path, 4, 30000, "--state", str(state), port=port)
+    results = finish(agents)
+    (code, out, err), = finish([server])
+    assert code == 0, err
+    assert all(rc == 0 for rc, _, _ in results), [e for _, _, e in results]
+    store = StateStore(state)
+    assert store.get("restarts") == "1"
+    # every sample acknowledged before the kill is in the store now, and the run is exact
+    assert store.acknowledged_samples() >= acknowledged
+    ref = reference(4, 30000)
+    snap = store.snapshot(6, 2)
+    assert snap["log"]["times"] == list(ref.sync_times)
+    assert snap["total"] == ref.sync_samples[-1]
+    store.close()
+    assert f"finished: {ref.sync_rounds} sync rounds" in out
+    assert f"per-agent regret {ref.average_regret[-1]:.1f}" in out
+
+
+def test_a_vanished_agent_is_timed_out_and_the_fleet_goes_on(tmp_path):
+    server, port = start_server(tmp_path, 4, 20000, "--agent-timeout", "1.5")
+    agents = start_agents(port, 4, "--seconds-per-step", "0.0002")
+    deadline = time.time() + 60
+    while (s := status(port)) is None or s["rounds"] < 30:
+        assert time.time() < deadline, (s, server.poll(), server.stderr.read() if server.poll() else "")
+        time.sleep(0.05)
+    agents[2].send_signal(signal.SIGKILL)
+    results = finish([a for i, a in enumerate(agents) if i != 2])
+    (code, out, err), = finish([server])
+    assert code == 0, err
+    assert all(rc == 0 for rc, _, _ in results)
+    assert "finished:" in out
+
+
+def test_an_agent_without_a_coordinator_exits_with_a_clear_message():
+    env = {**os.environ, "ACTORRL_TOKEN": TOKEN}
+    done = subprocess.run([*CLI, "agent", "--url", "http://127.0.0.1:9", "--retries", "2"],
+                          capture_output=True, text=True, env=env, timeout=60)
+    assert done.returncode == 1
+    assert "error: the coordinator at http://127.0.0.1:9 is gone" in done.stderr
+    assert "Traceback" not in done.stderr
+
+
+@pytest.mark.parametrize("command", ["serve", "agent"])
+def test_help_documents_every_option(command):
+    done = subprocess.run([*CLI, command, "--help"], capture_output=True, text=True,
+                          env={**os.environ, "COLUMNS": "200"})
+    assert done.returncode == 0
+    options = {"serve": ["--scenario", "--host", "--port", "--token", "--state",
+                         "--algorithm", "--agents", "--seed", "--agent-timeout"],
+               "agent": ["--url", "--token", "--agent", "--seconds-per-step", "--retries"]}
+    for option in options[command]:
+        assert option in done.stdout
+
+
+def test_http_transport_equals_the_queue_transport():
+    mdp = actorrl.envs.riverswim(6)
+    for algorithm, agents in [("dist-ucrl", 4), ("mod-ucrl2", 3), ("dist-ucrl", 1)]:
+        kwargs = {"algorithm": algorithm, "agents": agents, "horizon": 3000, "seed": 4,
+                  "engine": "actors", "speeds": actorrl.durations.exponential([1.0] * agents)}
+        queue = actorrl.simulate(mdp, **kwargs)
+        http = actorrl.simulate(mdp, transport="http", **kwargs)
+        np.testing.assert_array_equal(http.sync_times, queue.sync_times)
+        np.testing.assert_array_equal(http.policies, queue.policies)
+        np.testing.assert_array_equal(http.triggers, queue.triggers)
+        np.testing.assert_allclose(http.regret, queue.regret, rtol=0, atol=1e-9)
+        assert http.messages == queue.messages
+        # real wire sizes: the agents' POSTs carry an envelope around the message
+        for kind in ("counts", "sync_request"):
+            if kind in queue.bytes:
+                assert http.bytes[kind] > queue.bytes[kind]
