@@ -98,7 +98,8 @@ def simulate(
         )
     if mode == "gossip":
         return _gossip(mdp, algorithm, agents, horizon, seed, durations, latency, engine,
-                       trigger, topology, broadcast, faults, checkpoints, max_evi_iterations)
+                       trigger, topology, broadcast, faults, checkpoints, max_evi_iterations,
+                       transport)
     if topology is not None or broadcast != "flood" or faults is not None:
         raise ValueError("topology, broadcast and faults are only used by mode='gossip'")
     if transport == "http" and engine != "actors":
@@ -144,17 +145,20 @@ def plan_run(mdp: TabularMDP, **arguments) -> RunPlan:
 
 
 def _gossip(mdp, algorithm, agents, horizon, seed, durations, latency, engine, trigger,
-            topology, broadcast, faults, checkpoints, max_evi_iterations):
+            topology, broadcast, faults, checkpoints, max_evi_iterations, transport):
     from actorrl.runtime import gossip
     from actorrl.runtime.network import Faults
     from actorrl.topology import resolve
 
     if engine != "actors":
         raise ValueError("mode='gossip' runs on the actor runtime: use engine='actors'")
+    if transport != "queue":
+        raise ValueError("simulate runs gossip peers on a simulated network "
+                         "(transport='queue'); over HTTP, run peer processes")
     if algorithm not in ("dist-ucrl", "ucrl2") or trigger != "paper":
         raise ValueError(
-            f"mode='gossip' runs dist-UCRL with the paper's trigger, not {algorithm!r} "
-            f"with trigger={trigger!r}"
+            f"mode='gossip' runs dist-UCRL (or UCRL2) with the paper's trigger; got "
+            f"algorithm={algorithm!r}, trigger={trigger!r}"
         )
     _check_choice("broadcast", broadcast, gossip.BROADCASTS)
     if faults is None:
@@ -182,7 +186,7 @@ def _gossip(mdp, algorithm, agents, horizon, seed, durations, latency, engine, t
         mdp, agents=agents, horizon=float(horizon), seed=seed, durations=durations,
         latency=float(latency), n_checkpoints=checkpoints, gain=optimal_gain(mdp),
         max_evi_iterations=max_evi_iterations, topology=graph, broadcast=broadcast,
-        faults=faults,
+        faults=faults, algorithm=algorithm,
     )
 
 

@@ -266,6 +266,7 @@ class GossipDriver:
         window = max(2.0 * length, 1e-9)
         until = min(T, start + window)
         emitted: set[int] = set()
+        self.last_delivery = start
         while True:
             for peer in peers:
                 if peer.stop is None:
@@ -274,8 +275,9 @@ class GossipDriver:
             local = sorted(
                 [(p.trigger_time, 0, p.index) for p in peers
                  if p.trigger_time is not None and p.index not in emitted]
+                # a paused peer's crash time lies in a later epoch of its own steps
                 + [(t, 1, i) for i, t in self.crash_at.items()
-                   if peers[i].alive and t <= until]
+                   if peers[i].alive and peers[i].stop is None and t <= until]
             )
             while True:
                 head = local[0] if local else (math.inf, 0, -1)
@@ -287,7 +289,7 @@ class GossipDriver:
                     if head[1] == 0:
                         emitted.add(head[2])
                         self._run(peers[head[2]], now, None)
-                    else:
+                    elif peers[head[2]].stop is None:
                         self._crash(peers[head[2]], now)
                 else:
                     event = self.network.pop()
@@ -307,14 +309,13 @@ class GossipDriver:
             self._finish()
             return None
         # the counts exchange: no simulated time in the semantics; deliveries measure latency
-        last = end
         while not all(p.synced for p in live):
             event = self.network.pop()
             if event is None:
-                last = self._detect_failures(live, last)
+                self._detect_failures(live, max(end, self.last_delivery))
                 continue
-            last = max(last, event.time)
             self._run(peers[event.dst], event.time, event)
+        last = max(end, self.last_delivery)  # the last counts delivery of the round
         self._drain()
         for peer in live:
             peer.synchronize()
@@ -336,7 +337,7 @@ class GossipDriver:
         peer.crash(now)
         self.network.dead.add(peer.index)
 
-    def _detect_failures(self, live: list[Peer], last: float) -> float:
+    def _detect_failures(self, live: list[Peer], last: float) -> None:
         """Nothing more is in flight and some counts never came: their senders are dead."""
         missing = set().union(*(p.members - set(p.deltas) for p in live if not p.synced))
         if not missing or any(i in missing for i in (p.index for p in live)):
@@ -348,9 +349,10 @@ class GossipDriver:
             self.log.failures.append({"peer": i, "crashed_at": self.crash_at.get(i),
                                       "detected_at": detected,
                                       "epoch": live[0].epoch})
-        return detected
 
     def _run(self, peer: Peer, now: float, event) -> None:
+        if event is not None:
+            self.last_delivery = max(self.last_delivery, event.time)
         if not peer.alive:
             return
         if event is None:
@@ -385,7 +387,7 @@ class GossipDriver:
 
 
 def simulate_gossip(mdp, *, agents, horizon, seed, durations, latency, n_checkpoints, gain,
-                    max_evi_iterations, topology, broadcast, faults):
+                    max_evi_iterations, topology, broadcast, faults, algorithm="dist-ucrl"):
     """Run gossip mode (arguments validated) and wrap it as a SimulationResult."""
     from actorrl.kernels.step import sampling_table
     from actorrl.result import SimulationResult, checkpoint_times
@@ -410,14 +412,14 @@ def simulate_gossip(mdp, *, agents, horizon, seed, durations, latency, n_checkpo
     log = GossipDriver(peers, topology, network, float(horizon)).run()
     reports = log.reports
     return SimulationResult(
-        algorithm="dist-ucrl", engine="actors", mode="gossip", agents=agents,
+        algorithm=algorithm, engine="actors", mode="gossip", agents=agents,
         horizon=float(horizon), seed=seed, n_states=mdp.n_states, n_actions=mdp.n_actions,
         optimal_gain=gain, checkpoints=checkpoints,
         regret=np.array([r.regret for r in reports]),
         pseudo_regret=np.array([r.pseudo_regret for r in reports]),
         sync_times=np.array(log.sync_times),
         sync_samples=np.array(log.sync_samples, dtype=np.int64),
-        policies=np.array(peers[0].policies, dtype=np.int64),
+        policies=np.array(next(p for p in peers if p.alive).policies, dtype=np.int64),
         steps=np.array([r.steps for r in reports], dtype=np.int64),
         triggers=np.array([r.triggers for r in reports], dtype=np.int64),
         evi_iterations=np.array(log.evi_iterations, dtype=np.int64),

@@ -100,6 +100,23 @@ def test_spanning_tree_sends_order_m_messages_per_round():
             assert flood.messages["counts"] > 3 * res.messages["aggregate"]
 
 
+@pytest.mark.parametrize("seed", [0, 1, 3])
+def test_a_crash_happens_at_its_time_whatever_the_epochs(seed):
+    faults = actorrl.Faults(loss=0.05, crashes=((2, 800.0),), peer_timeout=5.0, seed=1)
+    res = actorrl.simulate(MDP, agents=6, horizon=3_000, seed=seed, engine="actors",
+                           mode="gossip", topology="ring", latency=1.0, faults=faults)
+    assert res.steps[2] == 800
+    (failure,) = res.details["failures"]
+    assert failure["detected_at"] > failure["crashed_at"] == 800.0
+    assert len(res.policies) == res.sync_rounds  # a live peer's policies
+
+
+def test_round_latency_covers_the_last_counts_delivery():
+    res = gossip(4, 2_000, topology="line", latency=2.0)
+    # on a line of 4 the counts of an end peer travel 3 hops after the last pause
+    assert (res.details["round_latency"] >= 6.0).all()
+
+
 def test_a_crashed_peer_is_detected_and_the_rest_continue():
     faults = actorrl.Faults(loss=0.05, crashes=((2, 800.0),), peer_timeout=5.0, seed=1)
     res = gossip(6, 3_000, topology="ring", latency=1.0, faults=faults)

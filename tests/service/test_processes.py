@@ -132,7 +132,7 @@ def test_a_vanished_agent_is_timed_out_and_the_fleet_goes_on(tmp_path):
     agents = start_agents(port, 4, "--seconds-per-step", "0.0002")
     deadline = time.time() + 60
     while (s := status(port)) is None or s["rounds"] < 30:
-        assert time.time() < deadline, (s, server.poll(), server.stderr.read() if server.poll() else "")
+        assert time.time() < deadline, (s, server.poll())
         time.sleep(0.05)
     agents[2].send_signal(signal.SIGKILL)
     results = finish([a for i, a in enumerate(agents) if i != 2])
