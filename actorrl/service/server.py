@@ -244,6 +244,7 @@ class CoordinatorService:
         agent = envelope.agent
         if agent not in self.joined:
             raise api.Invalid(409, f"agent {agent} has not joined: POST /v1/join first")
+        self._refuse_lost(agent)
         if getattr(message, "agent", agent) != agent:
             raise api.Invalid(422, f"the envelope says agent {agent} but the message says "
                                    f"{message.agent}")
@@ -306,7 +307,13 @@ class CoordinatorService:
                                    ">= 0")
         if agent not in self.joined:
             raise api.Invalid(409, f"agent {agent} has not joined: POST /v1/join first")
+        self._refuse_lost(agent)
         return agent, after
+
+    def _refuse_lost(self, agent: int) -> None:
+        if any(entry["agent"] == agent for entry in self.coordinator.log.lost):
+            raise api.Invalid(409, f"agent {agent} was declared lost (silent for longer than "
+                                   "the agent timeout); the fleet went on without it")
 
     def _seen(self, agent: int) -> None:
         self.last_seen[agent] = time.time()

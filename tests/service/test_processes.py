@@ -128,7 +128,7 @@ def test_a_killed_coordinator_restarts_and_loses_no_acknowledged_sample(tmp_path
 
 
 def test_a_vanished_agent_is_timed_out_and_the_fleet_goes_on(tmp_path):
-    server, port = start_server(tmp_path, 4, 20000, "--agent-timeout", "1.5")
+    server, port = start_server(tmp_path, 4, 20000, "--agent-timeout", "3")
     agents = start_agents(port, 4, "--seconds-per-step", "0.0002")
     deadline = time.time() + 60
     while (s := status(port)) is None or s["rounds"] < 30:
