@@ -142,3 +142,66 @@ def _pick_run(path: Path, algorithm: str | None, agents: int | None,
         fail(f"no run of {path} has algorithm={algorithm}, agents={agents}, seed={seed}; "
              f"it has (algorithm, agents, seed) in {have[:8]}")
     return chosen[0]
+
+
+@app.command("peer")
+def peer(
+    scenario: Annotated[Path, typer.Option("--scenario", "-s", metavar="FILE",
+                                           help="Scenario file (TOML) of the run (the same "
+                                                "for every peer).")],
+    peer_id: Annotated[int, typer.Option("--id", help="This peer's index, 0..M-1.")],
+    listen: Annotated[str, typer.Option(help="HOST:PORT this peer listens on.")],
+    peers: Annotated[str, typer.Option(
+        help="This peer's neighbours as ID=HOST:PORT, comma separated "
+             "(e.g. 1=127.0.0.1:9001,2=127.0.0.1:9002); the graph must be connected.")],
+    token: Annotated[str | None, typer.Option(
+        help=f"Bearer token shared by the peers (default: ${TOKEN_ENV}).")] = None,
+    seconds_per_step: Annotated[float, typer.Option(
+        help="Wall-clock seconds per unit of simulated time.")] = 0.001,
+    algorithm: Annotated[str | None, typer.Option(help="Algorithm of the scenario.")] = None,
+    agents: Annotated[int | None, typer.Option(help="Fleet size M (one of the scenario's).")
+                      ] = None,
+    seed: Annotated[int | None, typer.Option(help="Seed (one of the scenario's).")] = None,
+) -> None:
+    """Run a gossip peer process: dist-UCRL with no server, over HTTP between peers."""
+    from actorrl.service.peer import run_peer
+    from actorrl.simulate import plan_run
+
+    secret = token or os.environ.get(TOKEN_ENV)
+    if not secret:
+        fail(f"a bearer token is required: pass --token or set ${TOKEN_ENV}")
+    if seconds_per_step <= 0:
+        fail(f"--seconds-per-step must be > 0, got {seconds_per_step:g}")
+    run = _pick_run(scenario, algorithm, agents, seed)
+    host, port = _address("--listen", listen)
+    neighbors: dict[int, str] = {}
+    for item in filter(None, (p.strip() for p in peers.split(","))):
+        ident, _, address = item.partition("=")
+        if not ident.isdigit() or not address:
+            fail(f"--peers entry {item!r} is not ID=HOST:PORT")
+        neighbor_host, neighbor_port = _address("--peers", address)
+        neighbors[int(ident)] = f"http://{neighbor_host}:{neighbor_port}"
+    kwargs = {k: v for k, v in run.simulate_kwargs().items()
+              if k not in ("mode", "topology", "broadcast", "faults")}
+    try:
+        plan = plan_run(run.environment.build(), **kwargs)
+    except ValueError as exc:
+        fail(str(exc))
+    if not 0 <= peer_id < plan.agents:
+        fail(f"--id must be in 0..{plan.agents - 1}, got {peer_id}")
+    if peer_id in neighbors or any(not 0 <= i < plan.agents for i in neighbors):
+        fail(f"--peers must name other peers in 0..{plan.agents - 1}")
+    if plan.algorithm not in ("dist-ucrl", "ucrl2") or plan.speed_aware or plan.latency:
+        fail("peers run dist-UCRL with the paper's trigger and no simulated latency")
+    summary = asyncio.run(run_peer(plan, peer_id, (host, port), neighbors, secret,
+                                   seconds_per_step))
+    typer.echo(f"peer {summary['peer']}: {summary['rounds']} sync rounds, "
+               f"{summary['steps']} steps, regret {summary['regret']:.1f}, "
+               f"digest {summary['digest'][:16]}")
+
+
+def _address(flag: str, text: str) -> tuple[str, int]:
+    host, _, port = text.rpartition(":")
+    if not host or not port.isdigit() or not 0 < int(port) < 65536:
+        fail(f"{flag} wants HOST:PORT, got {text!r}")
+    return host, int(port)

@@ -179,3 +179,32 @@ def test_http_transport_equals_the_queue_transport():
         for kind in ("counts", "sync_request"):
             if kind in queue.bytes:
                 assert http.bytes[kind] > queue.bytes[kind]
+
+
+def test_gossip_peer_processes_over_http_reach_identical_policies(tmp_path):
+    path = tmp_path / "peers.toml"
+    path.write_text(SCENARIO.format(agents=4, horizon=2500))
+    import socket
+
+    ports = []
+    for _ in range(4):
+        with socket.socket() as s:
+            s.bind(("127.0.0.1", 0))
+            ports.append(s.getsockname()[1])
+    ring = {0: [1, 3], 1: [0, 2], 2: [1, 3], 3: [2, 0]}
+    env = {**os.environ, "ACTORRL_TOKEN": TOKEN}
+    peers = [
+        subprocess.Popen(
+            [*CLI, "peer", "-s", str(path), "--id", str(i), "--listen", f"127.0.0.1:{ports[i]}",
+             "--peers", ",".join(f"{j}=127.0.0.1:{ports[j]}" for j in ring[i]),
+             "--seconds-per-step", "0.0005"],
+            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
+        for i in range(4)
+    ]
+    results = finish(peers)
+    assert all(rc == 0 for rc, _, _ in results), [e for _, _, e in results]
+    lines = [out.strip() for _, out, _ in results]
+    digests = {line.rsplit("digest ", 1)[1] for line in lines}
+    rounds = {line.split(":")[1].split(" sync")[0] for line in lines}
+    assert len(digests) == 1 and len(rounds) == 1, lines
+    assert all(", 2500 steps," in line for line in lines)

@@ -1,0 +1,146 @@
+"""A gossip peer process over HTTP: dist-UCRL with no server, across real processes.
+
+Each process is one :class:`~actorrl.runtime.gossip.Peer` (the same flooding, merging and
+synchronising code as the simulated gossip mode) stepping its environment on the wall
+clock. Neighbours exchange the peer messages by POSTing them to ``/v1/gossip``; a peer
+floods a ``Done`` message once its steps reach the horizon, and leaves when every peer is
+done and no sync is in flight. In wall-clock time a pause lands when its message
+arrives, so runs are not bit-reproducible, but every peer holds the same policy and
+statistics after every round.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import hmac
+
+import aiohttp
+import msgspec
+from aiohttp import web
+
+from actorrl.runtime import messages as msg
+from actorrl.runtime.clock import WallClock
+from actorrl.runtime.gossip import FLOOD, Aggregate, Peer, _digest
+from actorrl.runtime.plan import RunPlan
+
+
+class Done(msg.Message, frozen=True):
+    """A peer's steps reached the horizon (flooded once)."""
+
+    KIND = "done"
+    agent: int
+
+
+class GossipPost(msgspec.Struct, frozen=True):
+    sender: int
+    message: msg.SyncRequest | msg.Counts | Aggregate | Done
+
+
+async def run_peer(plan: RunPlan, index: int, listen: tuple[str, int],
+                   neighbors: dict[int, str], token: str, seconds_per_unit: float,
+                   tick: float = 0.002) -> dict:
+    """Serve as peer ``index`` until the whole fleet is done; returns a summary."""
+    env = plan.environment()
+    scale, share = plan.trigger(index)
+    peer = Peer(index, env, plan.seed, plan.duration_kind, plan.speeds[index], plan.sigma,
+                scale, share, __import__("numpy").array(plan.checkpoints),
+                neighbors=tuple(sorted(neighbors)), parent=-1, children=[],
+                agents=plan.agents, broadcast=FLOOD,
+                max_evi_iterations=plan.max_evi_iterations)
+    inbox: asyncio.Queue[tuple[int, msg.Message]] = asyncio.Queue()
+
+    async def receive(request: web.Request) -> web.Response:
+        header = request.headers.get("Authorization", "")
+        if not header.startswith("Bearer "):
+            return web.json_response({"error": "missing bearer token", "status": 401},
+                                     status=401)
+        if not hmac.compare_digest(header[7:].encode(), token.encode()):
+            return web.json_response({"error": "wrong bearer token", "status": 403},
+                                     status=403)
+        try:
+            post = msgspec.json.decode(await request.read(), type=GossipPost)
+        except msgspec.DecodeError as exc:
+            return web.json_response({"error": f"invalid gossip message: {exc}",
+                                      "status": 422}, status=422)
+        if post.sender not in neighbors:
+            return web.json_response({"error": f"peer {post.sender} is not a neighbour",
+                                      "status": 409}, status=409)
+        inbox.put_nowait((post.sender, post.message))
+        return web.json_response({"ok": True})
+
+    async def status(request: web.Request) -> web.Response:
+        return web.json_response({"peer": index, "epoch": peer.epoch,
+                                  "rounds": len(peer.policies), "digest": _digest(peer)})
+
+    app = web.Application(client_max_size=1 << 20)
+    app.add_routes([web.post("/v1/gossip", receive), web.get("/v1/status", status)])
+    runner = web.AppRunner(app, access_log=None)
+    await runner.setup()
+    await web.TCPSite(runner, *listen).start()
+    session = aiohttp.ClientSession(headers={"Authorization": f"Bearer {token}"})
+    sends: set[asyncio.Task] = set()
+
+    async def post(dst: int, message: msg.Message) -> None:
+        body = msgspec.json.encode(GossipPost(index, message), enc_hook=msg.encode_hook)
+        for attempt in range(200):  # neighbours may still be starting
+            try:
+                async with session.post(f"{neighbors[dst]}/v1/gossip", data=body) as reply:
+                    if reply.status == 200:
+                        return
+                    raise RuntimeError(f"peer {dst} refused: {await reply.text()}")
+            except (aiohttp.ClientConnectionError, OSError):
+                await asyncio.sleep(min(1.0, 0.01 * 2**attempt))
+        raise RuntimeError(f"peer {dst} at {neighbors[dst]} is unreachable")
+
+    def flush() -> None:
+        for dst, message in peer.outbox:
+            task = asyncio.ensure_future(post(dst, message))
+            sends.add(task)
+            task.add_done_callback(sends.discard)
+        peer.outbox.clear()
+
+    done: set[int] = set()
+    later: list[tuple[int, msg.Message]] = []  # traffic of epochs this peer has not reached
+    clock = WallClock(seconds_per_unit)
+    peer.synchronize()
+    peer._new_epoch(peer.epoch)
+    finished_steps = False
+    try:
+        while True:
+            now = min(plan.horizon, clock.now)
+            if peer.stop is None and not finished_steps:
+                peer.advance(now)
+                if peer.trigger_time is not None and peer.trigger_time < plan.horizon:
+                    peer.emit_trigger(peer.trigger_time)
+                elif now >= plan.horizon:
+                    finished_steps = True
+                    done.add(index)
+                    for v in neighbors:
+                        peer.outbox.append((v, Done(index)))
+            pending, later = later, []
+            while not inbox.empty():
+                pending.append(inbox.get_nowait())
+            for sender, message in pending:
+                if isinstance(message, Done):
+                    if message.agent not in done:
+                        done.add(message.agent)
+                        peer.outbox.extend((v, message) for v in neighbors if v != sender)
+                elif message.epoch > peer.epoch:
+                    later.append((sender, message))
+                elif message.epoch == peer.epoch:
+                    peer.receive(sender, message, max(float(peer.floats[0]), now))
+            flush()
+            if peer.stop is not None and peer.synced:
+                peer.synchronize()
+                peer._new_epoch(peer.epoch)
+                continue
+            if len(done) == plan.agents and peer.stop is None and not later:
+                break
+            await asyncio.sleep(tick)
+        await asyncio.gather(*sends)
+        report = peer.finish()
+    finally:
+        await session.close()
+        await runner.cleanup()
+    return {"peer": index, "rounds": len(peer.policies), "steps": report.steps,
+            "regret": report.regret[-1], "digest": _digest(peer)}
