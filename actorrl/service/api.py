@@ -83,7 +83,7 @@ class Invalid(ValueError):
 def check_message(message: msg.Message, plan: RunPlan, epoch: int) -> None:
     """Semantic checks of an agent's message against the run (raise :class:`Invalid`)."""
     n_states, n_actions = plan.n_states, plan.n_actions
-    if hasattr(message, "epoch") and message.epoch != epoch:
+    if hasattr(message, "epoch") and message.epoch > epoch:
         raise Invalid(409, f"message is for epoch {message.epoch}, the current epoch is "
                            f"{epoch}: fetch the events and answer the latest")
     if isinstance(message, msg.Counts):

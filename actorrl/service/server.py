@@ -56,6 +56,10 @@ class CoordinatorService:
         self.done = asyncio.Event()
         self.restarts = 0
         self.resume: dict | None = None
+        self.round_seconds: list[float] = []  # wall time from a cut to the next policy
+        self._cut_at: float | None = None
+        self.coordinator.on_cut = self._cut
+        self.coordinator.on_sync = self._synced
         if self.store is not None:
             self._load()
 
@@ -77,13 +81,20 @@ class CoordinatorService:
             snapshot["cut"] = store.cut(snapshot["epoch"])
             self.resume = snapshot
             self.joined = set(snapshot["log"]["everyone"])  # they will rejoin
-        self.coordinator.on_sync = self._snapshot
-        self.coordinator.on_cut = store.save_cut
 
-    def _snapshot(self, coordinator) -> None:
-        self.store.save_snapshot(coordinator.epoch, coordinator.total,
-                                 coordinator.transitions, coordinator.reward_sums,
-                                 coordinator.durable_log())
+    def _cut(self, epoch: int, stops: dict[int, float]) -> None:
+        self._cut_at = time.perf_counter()
+        if self.store is not None:
+            self.store.save_cut(epoch, stops)
+
+    def _synced(self, coordinator) -> None:
+        if self.store is not None:
+            self.store.save_snapshot(coordinator.epoch, coordinator.total,
+                                     coordinator.transitions, coordinator.reward_sums,
+                                     coordinator.durable_log())
+        if self._cut_at is not None:
+            self.round_seconds.append(time.perf_counter() - self._cut_at)
+            self._cut_at = None
 
     # -- the app ---------------------------------------------------------------------------
     def app(self) -> web.Application:
@@ -251,6 +262,9 @@ class CoordinatorService:
         self._seen(agent)
         key = (agent, envelope.reply_to, message.KIND)
         if key in self.replies:
+            return _json(api.Ack(True, duplicate=True))
+        if getattr(message, "epoch", self.coordinator.epoch) < self.coordinator.epoch:
+            # a late retry of an epoch that is over: received before, or moot
             return _json(api.Ack(True, duplicate=True))
         api.check_message(message, self.plan, self.coordinator.epoch)
         if isinstance(message, msg.Counts) and self.store is not None \
