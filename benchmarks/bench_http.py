@@ -1,0 +1,112 @@
+"""The HTTP coordinator over loopback: sync-round latency, bytes per round, requests/s,
+and 16 real agent processes against in-process runs.
+
+    python benchmarks/bench_http.py [--horizon 20000] [--seeds 5]
+
+Part 1 runs a real aiohttp coordinator and M in-process HTTP clients (one asyncio task
+each, real sockets) for M = 16 and 64 on RiverSwim-6. A sync round's latency is the wall
+time from the coordinator's cut (the pause broadcast) to the next policy broadcast: the
+pauses out, every agent's counts in, SYNCHRONIZE + EVI. Part 2 starts `actorrl serve`
+and 16 `actorrl agent` processes (T = --horizon) and compares their per-agent regret
+with in-process runs of the same settings over --seeds seeds.
+"""
+
+from __future__ import annotations
+
+import argparse
+import asyncio
+import os
+import re
+import secrets
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import aiohttp
+import numpy as np
+from aiohttp import web
+
+import actorrl
+from actorrl.envs import riverswim
+from actorrl.service.remote import run_agent
+from actorrl.service.server import CoordinatorService
+from actorrl.simulate import plan_run
+
+CLI = str(Path(sys.executable).parent / "actorrl")
+
+
+async def loopback(agents: int, horizon: float) -> tuple[CoordinatorService, float]:
+    plan = plan_run(riverswim(6), agents=agents, horizon=horizon, seed=0)
+    token = secrets.token_urlsafe(16)
+    service = CoordinatorService(plan, token)
+    runner = web.AppRunner(service.app(), access_log=None)
+    await runner.setup()
+    site = web.TCPSite(runner, "127.0.0.1", 0)
+    await site.start()
+    url = f"http://127.0.0.1:{site._server.sockets[0].getsockname()[1]}"
+    start = time.perf_counter()
+    async with aiohttp.ClientSession(connector=aiohttp.TCPConnector(limit=0)) as session:
+        await asyncio.gather(*[run_agent(url, token, session=session) for _ in range(agents)])
+        await service.done.wait()
+    seconds = time.perf_counter() - start
+    await runner.cleanup()
+    return service, seconds
+
+
+def part1(horizon: float) -> None:
+    print(f"HTTP coordinator on loopback, RiverSwim-6, T = {horizon:g}, in-process clients")
+    print(f"{'M':>3} {'rounds':>7} {'p50 ms':>8} {'p95 ms':>8} {'bytes/round':>12} "
+          f"{'requests/s':>11} {'wall s':>7}")
+    for agents in (16, 64):
+        service, seconds = asyncio.run(loopback(agents, horizon))
+        res = service.result
+        latency = np.array(service.round_seconds) * 1e3
+        rounds = res.sync_rounds - 1
+        requests = sum(res.messages.values()) + sum(res.control_messages.values())
+        print(f"{agents:>3} {res.sync_rounds:>7} {np.percentile(latency, 50):>8.2f} "
+              f"{np.percentile(latency, 95):>8.2f} {res.total_bytes / rounds:>12.0f} "
+              f"{requests / seconds:>11.0f} {seconds:>7.2f}")
+
+
+def part2(horizon: float, seeds: int) -> None:
+    agents = 16
+    with tempfile.TemporaryDirectory() as tmp:
+        path = Path(tmp) / "fleet.toml"
+        path.write_text(
+            f'name = "fleet"\n[environment]\nkind = "riverswim"\n[run]\n'
+            f'algorithms = ["dist-ucrl"]\nagents = [{agents}]\nseeds = 1\n'
+            f'horizon = {horizon}\nengine = "actors"\n')
+        env = {**os.environ, "ACTORRL_TOKEN": secrets.token_urlsafe(16)}
+        start = time.perf_counter()
+        server = subprocess.Popen([CLI, "serve", "-s", str(path), "--port", "0"], env=env,
+                                  stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        port = re.search(r":(\d+)$", server.stderr.readline().strip()).group(1)
+        procs = [subprocess.Popen([CLI, "agent", "--url", f"http://127.0.0.1:{port}"],
+                                  env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                                  text=True) for _ in range(agents)]
+        outs = [p.communicate(timeout=600)[0] for p in procs]
+        out, _ = server.communicate(timeout=600)
+        seconds = time.perf_counter() - start
+    remote = float(re.search(r"per-agent regret ([\d.]+)", out).group(1))
+    local = [actorrl.simulate(riverswim(6), agents=agents, horizon=horizon, seed=s,
+                              engine="actors").average_regret[-1] for s in range(seeds)]
+    ok = sum(o.startswith("agent ") for o in outs)
+    print(f"\n{agents} `actorrl agent` processes + `actorrl serve`, RiverSwim-6, T = {horizon:g}: "
+          f"{ok}/{agents} agents finished in {seconds:.1f} s wall")
+    print(f"per-agent regret over HTTP (seed 0): {remote:.1f}; in-process seeds 0..{seeds - 1}: "
+          f"{', '.join(f'{x:.1f}' for x in local)} (min {min(local):.1f}, max {max(local):.1f})")
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--horizon", type=float, default=20_000)
+    parser.add_argument("--seeds", type=int, default=5)
+    args = parser.parse_args()
+    part1(args.horizon)
+    part2(args.horizon, args.seeds)
+
+
+if __name__ == "__main__":
+    main()
