@@ -24,8 +24,8 @@ PYTHON = BIN / ("python.exe" if os.name == "nt" else "python")
 STAMP = VENV / ".installed"
 
 TASKS = {
-    "run": [[str(BIN / "actorrl"), "run", "scenarios/riverswim6.toml", "--out",
-             "results/riverswim6"]],
+    "run": [[str(BIN / "actorrl"), "run", "scenarios/paper-riverswim6.toml", "--out",
+             "results/paper-riverswim6"]],
     "test": [[str(PYTHON), "-m", "ruff", "check", "actorrl", "tests", "benchmarks", "dev.py"],
              [str(PYTHON), "-m", "pytest"]],
     "bench": [[str(PYTHON), "benchmarks/bench_reference.py"]],
