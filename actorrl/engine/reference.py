@@ -31,18 +31,24 @@ MESSAGE_KINDS = ("sync_request", "pause", "counts", "policy", "observation", "ac
 
 
 @nb.njit(cache=True)
-def _grow_log(policies, times, samples, iterations):
-    cap = 2 * times.shape[0]
-    p = np.empty((cap, policies.shape[1]), dtype=np.int64)
-    t = np.empty(cap)
-    n = np.empty(cap, dtype=np.int64)
-    it = np.empty(cap, dtype=np.int64)
-    k = times.shape[0]
-    p[:k] = policies
-    t[:k] = times
-    n[:k] = samples
-    it[:k] = iterations
-    return p, t, n, it
+def _log_sync(policies, times, samples, iterations, k, policy, t, total, evi_iterations):
+    """Record sync ``k`` (growing the log arrays when full); returns the arrays."""
+    if k == times.shape[0]:
+        cap = 2 * k
+        grown_p = np.empty((cap, policies.shape[1]), dtype=np.int64)
+        grown_t = np.empty(cap)
+        grown_n = np.empty(cap, dtype=np.int64)
+        grown_i = np.empty(cap, dtype=np.int64)
+        grown_p[:k] = policies
+        grown_t[:k] = times
+        grown_n[:k] = samples
+        grown_i[:k] = iterations
+        policies, times, samples, iterations = grown_p, grown_t, grown_n, grown_i
+    policies[k] = policy
+    times[k] = t
+    samples[k] = total
+    iterations[k] = evi_iterations
+    return policies, times, samples, iterations
 
 
 @nb.njit(cache=True)
@@ -83,10 +89,8 @@ def run_lockstep(
     sync_samples = np.empty(64, dtype=np.int64)
     evi_iterations = np.empty(64, dtype=np.int64)
     policy, iterations = synchronize(counts, reward_sums, agents, 0.0, max_iter)
-    policies[0] = policy
-    sync_times[0] = 0.0
-    sync_samples[0] = 0
-    evi_iterations[0] = iterations
+    policies, sync_times, sync_samples, evi_iterations = _log_sync(
+        policies, sync_times, sync_samples, evi_iterations, 0, policy, 0.0, 0, iterations)
     k = 1
     if rule != DOUBLING:
         messages[POLICY] += agents
@@ -119,14 +123,9 @@ def run_lockstep(
                 if total < last_sample and doubling_triggers(epoch[s, a], epoch_start[s, a]):
                     triggers[i] += 1
                     policy, iterations = synchronize(counts, reward_sums, agents, total, max_iter)
-                    if k == sync_times.shape[0]:
-                        policies, sync_times, sync_samples, evi_iterations = _grow_log(
-                            policies, sync_times, sync_samples, evi_iterations
-                        )
-                    policies[k] = policy
-                    sync_times[k] = t
-                    sync_samples[k] = total
-                    evi_iterations[k] = iterations
+                    policies, sync_times, sync_samples, evi_iterations = _log_sync(
+                        policies, sync_times, sync_samples, evi_iterations, k, policy, t, total,
+                        iterations)
                     k += 1
                     epoch_start += epoch
                     epoch[:] = 0
@@ -138,14 +137,8 @@ def run_lockstep(
         sync = requests > 0 or (rule == PERIODIC and t < horizon and periodic_triggers(t, period))
         if sync:
             policy, iterations = synchronize(counts, reward_sums, agents, total, max_iter)
-            if k == sync_times.shape[0]:
-                policies, sync_times, sync_samples, evi_iterations = _grow_log(
-                    policies, sync_times, sync_samples, evi_iterations
-                )
-            policies[k] = policy
-            sync_times[k] = t
-            sync_samples[k] = total
-            evi_iterations[k] = iterations
+            policies, sync_times, sync_samples, evi_iterations = _log_sync(
+                policies, sync_times, sync_samples, evi_iterations, k, policy, t, total, iterations)
             k += 1
             messages[SYNC_REQUEST] += requests
             if rule == DIST_UCRL:
