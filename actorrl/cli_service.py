@@ -78,6 +78,7 @@ def serve(
         halt = asyncio.ensure_future(stop.wait())
         await asyncio.wait({done, halt}, return_when=asyncio.FIRST_COMPLETED)
         if service.error is not None:
+            await service.close()
             await runner.cleanup()
             fail(f"the coordinator stopped: {service.error!r}")
         if service.done.is_set():
@@ -85,6 +86,7 @@ def serve(
             res = service.result
             typer.echo(f"finished: {res.sync_rounds} sync rounds, per-agent regret "
                        f"{res.average_regret[-1]:.1f} at T = {res.horizon:g}")
+        await service.close()
         await runner.cleanup()
 
     asyncio.run(main())

@@ -146,6 +146,11 @@ class CoordinatorService:
         return await handler(request)
 
     async def _shutdown(self, app: web.Application) -> None:
+        await self.close()
+
+    async def close(self) -> None:
+        """Graceful shutdown: close every WebSocket (code 1001), stop the coordinator,
+        close the state file. Call it before the runner's cleanup."""
         for ws in list(self.sockets):
             await ws.close(code=1001, message=b"coordinator shutting down")
         if self.task is not None and not self.task.done():
@@ -154,6 +159,7 @@ class CoordinatorService:
                 await self.task
         if self.store is not None:
             self.store.close()
+            self.store = None
 
     # -- handlers --------------------------------------------------------------------------
     async def join(self, request: web.Request) -> web.Response:

@@ -181,3 +181,21 @@ def test_the_plan_survives_json():
     assert msgspec.json.decode(msgspec.json.encode(plan), type=RunPlan) == plan
     assert TOKEN not in msgspec.json.encode(plan).decode()
     assert msg.decode(msg.encode(msg.Policy(0, 0.0, [0], [[0, 0]], 3))).agents == 3
+
+
+async def test_shutdown_closes_the_websockets():
+    from aiohttp import WSMsgType
+    from aiohttp.test_utils import TestClient, TestServer
+
+    from actorrl.service.server import CoordinatorService
+
+    service = CoordinatorService(small_plan(), TOKEN)
+    client = TestClient(TestServer(service.app()))
+    await client.start_server()
+    await join(client)
+    ws = await client.ws_connect("/v1/ws?agent=0", headers=AUTH)
+    await service.close()  # what `serve` does before the runner's cleanup
+    frame = await ws.receive()
+    assert frame.type in (WSMsgType.CLOSE, WSMsgType.CLOSED)
+    assert ws.close_code == 1001
+    await client.close()
