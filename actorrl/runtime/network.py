@@ -4,8 +4,9 @@ Every transmission over a link arrives ``latency`` (per hop) later in simulated 
 plus a seeded random ``jitter`` that reorders messages. With faults, a transmission is
 lost with probability ``loss`` or delivered twice with probability ``duplicate``; links
 are then made reliable by acknowledgements: a sender retransmits every
-``retransmit_after`` simulated time units until the receiver's ack arrives (acks can be
-lost too), and receivers drop the copies they have already seen.
+``retransmit_after`` simulated time units (default: a round trip with the largest jitter,
+``2 (latency + jitter) + 1``) until the receiver's ack arrives (acks can be lost too), and
+receivers drop the copies they have already seen.
 """
 
 from __future__ import annotations
@@ -32,7 +33,7 @@ class Faults:
     loss: float = 0.0
     duplicate: float = 0.0
     jitter: float = 0.0
-    retransmit_after: float = 1.0
+    retransmit_after: float | None = None
     seed: int = 0
     crashes: tuple[tuple[int, float], ...] = ()
     peer_timeout: float = 10.0
@@ -44,7 +45,8 @@ class Faults:
                 raise ValueError(f"faults.{name} must be a probability in [0, 1), got {value!r}")
         if not (math.isfinite(self.jitter) and self.jitter >= 0):
             raise ValueError(f"faults.jitter must be a finite number >= 0, got {self.jitter!r}")
-        if not (math.isfinite(self.retransmit_after) and self.retransmit_after > 0):
+        if self.retransmit_after is not None and not (
+                math.isfinite(self.retransmit_after) and self.retransmit_after > 0):
             raise ValueError(
                 f"faults.retransmit_after must be > 0, got {self.retransmit_after!r}"
             )
@@ -97,6 +99,8 @@ class SimulatedNetwork:
         self.delivered: set[int] = set()
         self.dead: set[int] = set()
         self.stats = {"transmissions": 0, "retransmissions": 0, "lost": 0, "duplicated": 0}
+        self.rto = (faults.retransmit_after if faults.retransmit_after is not None
+                    else 2.0 * (latency + faults.jitter) + 1.0)
 
     def send(self, src: int, dst: int, message: msg.Message, now: float) -> None:
         """Transmit ``message`` from ``src`` to neighbour ``dst`` at simulated time ``now``."""
@@ -153,7 +157,7 @@ class SimulatedNetwork:
             self._push(Delivery(now + delay, 0, src, dst, link_id, message))
 
     def _schedule_retransmission(self, link_id: int, now: float) -> None:
-        self._push(Delivery(now + self.faults.retransmit_after, 0, -1, -1, link_id, Ack(-1)))
+        self._push(Delivery(now + self.rto, 0, -1, -1, link_id, Ack(-1)))
 
     def _push(self, event: Delivery) -> None:
         event.order = self.order
