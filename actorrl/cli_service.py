@@ -55,7 +55,8 @@ def serve(
     given = token or os.environ.get(TOKEN_ENV)
     secret = given or secrets.token_urlsafe(24)
     try:
-        plan = plan_run(run.environment.build(), **run.simulate_kwargs())
+        # a served run is always on the actor runtime, whatever engine the file names
+        plan = plan_run(run.environment.build(), **{**run.simulate_kwargs(), "engine": "actors"})
         service = CoordinatorService(plan, secret, state, agent_timeout=agent_timeout)
     except ValueError as exc:
         fail(str(exc))
@@ -185,6 +186,7 @@ def peer(
         neighbors[int(ident)] = f"http://{neighbor_host}:{neighbor_port}"
     kwargs = {k: v for k, v in run.simulate_kwargs().items()
               if k not in ("mode", "topology", "broadcast", "faults")}
+    kwargs["engine"] = "actors"
     try:
         plan = plan_run(run.environment.build(), **kwargs)
     except ValueError as exc:
