@@ -15,6 +15,11 @@ def theorem2_bound(agents: int, n_states: int, n_actions: int, samples: float) -
     return 1.0 + 2.0 * mas + mas * math.log2(max(samples, 1.0))
 
 
+def _mean_rows(values: np.ndarray) -> np.ndarray:
+    rows = values[~np.isnan(values).all(axis=1)] if values.size else values
+    return rows.mean(axis=0)
+
+
 def checkpoint_times(horizon: float, n_checkpoints: int) -> np.ndarray:
     """Up to ``n_checkpoints`` evenly spaced whole simulated times, the last at ``horizon``.
 
@@ -80,13 +85,14 @@ class SimulationResult:
 
     @property
     def average_regret(self) -> np.ndarray:
-        """Per-agent average realized regret ``Delta(t) / M`` at each checkpoint."""
-        return self.regret.mean(axis=0)
+        """Per-agent average realized regret ``Delta(t) / M`` at each checkpoint (over
+        the agents that reported: a lost agent's row is NaN)."""
+        return _mean_rows(self.regret)
 
     @property
     def average_pseudo_regret(self) -> np.ndarray:
         """Per-agent average pseudo regret at each checkpoint."""
-        return self.pseudo_regret.mean(axis=0)
+        return _mean_rows(self.pseudo_regret)
 
     @property
     def total_messages(self) -> int:

@@ -12,6 +12,7 @@ import numpy as np
 
 from actorrl.kernels.step import sampling_table
 from actorrl.result import SimulationResult, checkpoint_times
+from actorrl.runtime import messages as msg
 from actorrl.runtime.agent import AgentActor, Environment
 from actorrl.runtime.coordinator import Coordinator, SyncLog
 from actorrl.runtime.transport.base import Accounting, Transport
@@ -97,7 +98,11 @@ class RunPlan(msgspec.Struct, frozen=True, kw_only=True):
 
     def result(self, log: SyncLog, accounting: Accounting, server_triggers: list[int],
                engine: str = "actors") -> SimulationResult:
-        reports = log.reports
+        # agents lost over HTTP never report: their rows are NaN (steps 0)
+        by_agent = {r.agent: r for r in log.reports}
+        empty = msg.Report(-1, 0, 0, 0, [float("nan")] * len(self.checkpoints),
+                           [float("nan")] * len(self.checkpoints))
+        reports = [by_agent.get(i, empty) for i in range(self.agents)]
         triggers = [r.triggers for r in reports]
         if self.interleaved:  # one modelled exchange per agent-step; the server triggers
             exchanges = sum(r.steps for r in reports)

@@ -83,7 +83,7 @@ class Invalid(ValueError):
 def check_message(message: msg.Message, plan: RunPlan, epoch: int) -> None:
     """Semantic checks of an agent's message against the run (raise :class:`Invalid`)."""
     n_states, n_actions = plan.n_states, plan.n_actions
-    if hasattr(message, "epoch") and message.epoch > epoch:
+    if hasattr(message, "epoch") and message.epoch > epoch:  # a past epoch: a late retry
         raise Invalid(409, f"message is for epoch {message.epoch}, the current epoch is "
                            f"{epoch}: fetch the events and answer the latest")
     if isinstance(message, msg.Counts):
@@ -142,7 +142,7 @@ def openapi() -> dict:
 
     errors = {str(code): reply("Error", text) for code, text in [
         (400, "malformed JSON"), (401, "no bearer token"), (403, "wrong bearer token"),
-        (409, "conflict with the run's state (stale epoch, fleet full, not joined)"),
+        (409, "conflict with the run's state (future epoch, fleet full, not joined, lost)"),
         (413, "body too large"), (422, "invalid content")]}
     agent_param = {"name": "agent", "in": "query", "required": True,
                    "schema": {"type": "integer", "minimum": 0}}
@@ -178,7 +178,7 @@ def openapi() -> dict:
             "requestBody": body("Envelope"),
             "responses": {"200": reply("Ack", "accepted (or a duplicate, ignored)"), **errors}}}
     return {
-        "openapi": "3.0.3",
+        "openapi": "3.1.0",
         "info": {"title": "actorrl coordinator", "version": VERSION},
         "components": {"schemas": components,
                        "securitySchemes": {"bearer": {"type": "http", "scheme": "bearer"}}},

@@ -49,6 +49,7 @@ class CoordinatorService:
         self.connected: set[int] = set()
         self.sockets: set[web.WebSocketResponse] = set()
         self.replies: set[tuple[int, int, str]] = set()
+        self.uploads: set[tuple[int, int]] = set()
         self.agent_accounting = api_counters()
         self.task: asyncio.Task | None = None
         self.result = None
@@ -265,6 +266,7 @@ class CoordinatorService:
         if getattr(message, "agent", agent) != agent:
             raise api.Invalid(422, f"the envelope says agent {agent} but the message says "
                                    f"{message.agent}")
+        api.check_message(message, self.plan, self.coordinator.epoch)  # raises: no change
         self._seen(agent)
         key = (agent, envelope.reply_to, message.KIND)
         if key in self.replies:
@@ -272,11 +274,14 @@ class CoordinatorService:
         if getattr(message, "epoch", self.coordinator.epoch) < self.coordinator.epoch:
             # a late retry of an epoch that is over: received before, or moot
             return _json(api.Ack(True, duplicate=True))
-        api.check_message(message, self.plan, self.coordinator.epoch)
-        if isinstance(message, msg.Counts) and self.store is not None \
-                and not self.store.save_upload(message):
-            self.replies.add(key)
-            return _json(api.Ack(True, duplicate=True))
+        if isinstance(message, msg.Counts):
+            upload = (agent, message.epoch)
+            duplicate = upload in self.uploads or (
+                self.store is not None and not self.store.save_upload(message))
+            self.uploads.add(upload)
+            if duplicate:  # one upload per (agent, epoch), whatever event it answers
+                self.replies.add(key)
+                return _json(api.Ack(True, duplicate=True))
         self.replies.add(key)
         self._count(message, len(raw))
         self.transport.inbox.put(message)

@@ -199,3 +199,21 @@ async def test_shutdown_closes_the_websockets():
     assert frame.type in (WSMsgType.CLOSE, WSMsgType.CLOSED)
     assert ws.close_code == 1001
     await client.close()
+
+
+async def test_one_upload_per_agent_and_epoch_whatever_event_it_answers(service_client):
+    service, client = service_client
+    await join(client)
+    await client.post("/v1/counts", json=counts_body(reply_to=1), headers=AUTH)
+    again = await client.post("/v1/counts", json=counts_body(reply_to=2), headers=AUTH)
+    assert (await again.json())["duplicate"] is True
+    assert len(service.transport.inbox) == 1
+
+
+async def test_a_rejected_request_does_not_touch_last_seen(service_client):
+    service, client = service_client
+    await join(client)
+    seen = dict(service.last_seen)
+    response = await client.post("/v1/counts", json=counts_body(steps=9), headers=AUTH)
+    assert response.status == 422
+    assert service.last_seen == seen
