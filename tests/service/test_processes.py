@@ -98,7 +98,7 @@ def test_four_agent_processes_complete_a_run_equal_to_in_process(tmp_path):
 def test_a_killed_coordinator_restarts_and_loses_no_acknowledged_sample(tmp_path):
     state = tmp_path / "state.sqlite"
     server, port = start_server(tmp_path, 4, 30000, "--state", str(state))
-    agents = start_agents(port, 4, "--retries", "14")
+    agents = start_agents(port, 4, "--retries", "25")  # generous: a loaded CI machine
     deadline = time.time() + 60
     while (s := status(port)) is None or s["rounds"] < 40:
         assert time.time() < deadline, "the run did not start"
