@@ -13,6 +13,7 @@ from typing import Annotated, NoReturn
 
 import typer
 from rich.console import Console
+from rich.measure import Measurement
 from rich.progress import (
     BarColumn,
     MofNCompleteColumn,
@@ -22,8 +23,10 @@ from rich.progress import (
     TimeRemainingColumn,
 )
 
+from actorrl.experiments import executors, plots, summary, sweep
+from actorrl.experiments import report as report_
 from actorrl.experiments import scenario as scenarios
-from actorrl.experiments import summary, sweep
+from actorrl.experiments import store as store_
 from actorrl.result import SimulationResult
 
 USAGE_ERROR = 2
@@ -74,20 +77,110 @@ def run(
         int | None,
         typer.Option("--jobs", "-j", help="Worker processes (default: one per CPU core)."),
     ] = None,
+    executor: Annotated[
+        str,
+        typer.Option(
+            metavar="local|ray",
+            help="local: a process pool on this machine; ray: Ray remote tasks "
+            "(pip install 'actorrl[ray]').",
+        ),
+    ] = "local",
 ) -> None:
-    """Run a scenario's sweep, print its summary, write tables and figures."""
+    """Run a scenario's sweep into DIR's results store (skipping the runs already there),
+    print its summary, write tables, figures and report.md."""
     _positive("--jobs", jobs)
+    if executor not in executors.EXECUTORS:
+        fail(f"--executor must be one of {', '.join(executors.EXECUTORS)}, got {executor!r}")
     spec = _load_scenario(scenario, out=out, seeds=seeds, horizon=horizon)
     out_dir = Path(spec.out_dir)
     if out_dir.exists() and not out_dir.is_dir():
         fail(f"output directory {out_dir} exists and is not a directory")
+    if executor == "ray":
+        try:
+            executors.import_ray()
+        except executors.ExecutorError as exc:
+            fail(str(exc))
     runs = sweep.expand(spec)
-    workers = min(jobs or _cpu_count(), len(runs))
-    results = _execute(runs, workers, spec.name)
-    _stdout().print(summary.render_table(summary.summarize(results), title=spec.name))
-    written = sweep.write_outputs(out_dir, spec, results)
+    try:
+        with store_.Store.create(out_dir) as store:
+            store.bind(spec, runs)
+            pending = store.pending(runs)
+            _say_skipped(store.path, len(runs), len(runs) - len(pending))
+            if pending:
+                workers = min(jobs or _cpu_count(), len(pending))
+                try:
+                    _execute(pending, workers, spec.name, executor, on_done=store.put)
+                except KeyboardInterrupt:
+                    done = len(runs) - len(store.pending(runs))
+                    typer.echo(
+                        f"interrupted: {done} of {len(runs)} runs are in {store.path}; "
+                        "run the same command again to resume",
+                        err=True,
+                    )
+                    raise typer.Exit(130) from None
+        stored = report_.load_dir(out_dir)
+    except store_.StoreError as exc:
+        fail(str(exc))
+    _print_summary(stored.results, spec.name)
+    written = report_.write_outputs(out_dir, stored.scenario, stored.results)
     names = ", ".join(p.name for p in written)
     typer.echo(f"wrote {len(written)} files to {out_dir}: {names}", err=True)
+
+
+def _say_skipped(path: Path, total: int, skipped: int) -> None:
+    if skipped == total:
+        typer.echo(f"all {total} runs are already in {path}: nothing to run", err=True)
+    elif skipped:
+        typer.echo(
+            f"skipped {skipped} of {total} runs already in {path}; running {total - skipped}",
+            err=True,
+        )
+
+
+# -- actorrl plot and actorrl report -------------------------------------------------------
+
+_DIR = Annotated[
+    Path, typer.Argument(metavar="DIR", help="Output directory of a sweep (with results.sqlite).")
+]
+
+
+@app.command("plot")
+def plot(directory: _DIR) -> None:
+    """Regenerate a sweep's figures (PNG and PDF) in DIR from its results store alone."""
+    stored = _load_dir(directory)
+    written = plots.write_figures(directory, stored.results, title=stored.title)
+    names = ", ".join(p.name for p in written)
+    typer.echo(f"wrote {len(written)} files to {directory}: {names}", err=True)
+
+
+@app.command("report")
+def report(directory: _DIR) -> None:
+    """Write DIR/report.md (summary table and figures), the tables and the figures from
+    DIR's results store alone, and print the summary."""
+    stored = _load_dir(directory)
+    name = str(stored.scenario.get("name") or "")
+    _print_summary(stored.results, name)
+    written = report_.write_outputs(
+        directory, stored.scenario, stored.results, missing=stored.missing
+    )
+    names = ", ".join(p.name for p in written)
+    typer.echo(f"wrote {len(written)} files to {directory}: {names}", err=True)
+
+
+def _load_dir(directory: Path) -> report_.StoredSweep:
+    """The sweep stored in ``directory``, with a warning if some of its runs are missing."""
+    try:
+        stored = report_.load_dir(directory)
+    except store_.StoreError as exc:
+        fail(str(exc))
+    if stored.missing:
+        typer.echo(
+            f"warning: {stored.missing} of {stored.total} runs of the sweep are not in the "
+            f"store (an interrupted sweep); the outputs cover the {len(stored.results)} "
+            "finished runs",
+            err=True,
+        )
+    return stored
 
 
 def _cpu_count() -> int:
@@ -105,6 +198,16 @@ def _stdout() -> Console:
     return console
 
 
+def _print_summary(results: list[SimulationResult], title: str) -> None:
+    """The summary table on stdout; to a file or pipe as wide as the table needs."""
+    table = summary.render_table(summary.summarize(results), title=title)
+    console = _stdout()
+    if not console.is_terminal:
+        unbounded = console.options.update_width(10_000)
+        console.width = max(console.width, Measurement.get(console, unbounded, table).maximum)
+    console.print(table)
+
+
 def _load_scenario(
     path: Path, *, out: Path | None, seeds: int | None, horizon: float | None
 ) -> scenarios.Scenario:
@@ -117,8 +220,15 @@ def _load_scenario(
         fail(str(exc))
 
 
-def _execute(runs: list[sweep.RunSpec], jobs: int, name: str) -> list[SimulationResult]:
-    """Run everything with a progress bar on stderr."""
+def _execute(
+    runs: list[sweep.RunSpec],
+    jobs: int,
+    name: str,
+    executor: str = "local",
+    on_done: sweep.OnDone | None = None,
+) -> list[SimulationResult]:
+    """Run everything on ``executor`` with a progress bar on stderr; ``on_done(spec,
+    result)`` as each run finishes (the bar advances after it)."""
     progress = Progress(
         TextColumn("[bold]{task.description}"),
         BarColumn(),
@@ -130,9 +240,18 @@ def _execute(runs: list[sweep.RunSpec], jobs: int, name: str) -> list[Simulation
         console=Console(stderr=True),
     )
     with progress:
-        task = progress.add_task(f"{name} ({jobs} job{'s' if jobs > 1 else ''})", total=len(runs))
+        where = f"{jobs} job{'s' if jobs > 1 else ''}"
+        if executor != "local":
+            where = f"{executor}, {where}"
+        task = progress.add_task(f"{name} ({where})", total=len(runs))
+
+        def done(spec: sweep.RunSpec, result: SimulationResult) -> None:
+            if on_done is not None:
+                on_done(spec, result)
+            progress.advance(task)
+
         try:
-            return sweep.run_all(runs, jobs=jobs, on_done=lambda *_: progress.advance(task))
+            return executors.run_specs(runs, executor=executor, jobs=jobs, on_done=done)
         except sweep.RunError as exc:
             if not isinstance(exc.error, ValueError | TypeError):
                 raise

@@ -16,7 +16,7 @@ from typer.testing import CliRunner
 
 from actorrl import cli
 from actorrl.cli import app
-from actorrl.experiments import EnvironmentSpec, RunSpec
+from actorrl.experiments import EnvironmentSpec, RunSpec, sweep
 
 REPO = Path(__file__).resolve().parents[1]
 RIVERSWIM6 = REPO / "scenarios" / "riverswim6.toml"
@@ -28,6 +28,8 @@ OUTPUTS = {
     "regret.pdf",
     "rounds.png",
     "rounds.pdf",
+    "report.md",
+    "results.sqlite",
 }
 
 TINY = """
@@ -56,14 +58,18 @@ def summary_rows(out: Path) -> list[dict[str, str]]:
         return list(csv.DictReader(handle))
 
 
-def test_help_lists_run() -> None:
+def test_help_lists_run_plot_and_report() -> None:
     result = runner.invoke(app, ["--help"])
     assert result.exit_code == 0
-    assert "run" in result.stdout
+    for command in ("run", "plot", "report"):
+        assert command in result.stdout
     result = runner.invoke(app, ["run", "--help"])
     assert result.exit_code == 0
-    for flag in ("--out", "--seeds", "--horizon", "--jobs"):
+    for flag in ("--out", "--seeds", "--horizon", "--jobs", "--executor"):
         assert flag in result.stdout
+    for command in ("plot", "report"):
+        result = runner.invoke(app, [command, "--help"])
+        assert result.exit_code == 0 and "DIR" in result.stdout
 
 
 def test_run_writes_summary_and_figures(tmp_path: Path, tiny: Path) -> None:
@@ -108,7 +114,7 @@ def test_run_an_actors_scenario_with_speeds_and_latency(tmp_path: Path) -> None:
     out = tmp_path / "out"
     result = runner.invoke(app, ["run", str(path), "--out", str(out), "--jobs", "1"])
     assert result.exit_code == 0, result.output
-    assert {p.name for p in out.iterdir()} == OUTPUTS
+    assert {p.name for p in out.iterdir()} == OUTPUTS | {"contributions.png", "contributions.pdf"}
     rows = summary_rows(out)
     assert [(r["algorithm"], r["agents"], r["engine"], r["seeds"]) for r in rows] == [
         ("dist-ucrl", "3", "actors", "2"),
@@ -146,7 +152,9 @@ def test_run_a_gossip_scenario_over_several_topologies(tmp_path: Path) -> None:
     out = tmp_path / "out"
     result = runner.invoke(app, ["run", str(path), "--out", str(out), "--jobs", "1"])
     assert result.exit_code == 0, result.output
-    assert {p.name for p in out.iterdir()} == OUTPUTS
+    assert {p.name for p in out.iterdir()} == OUTPUTS | {
+        "messages_bytes.png", "messages_bytes.pdf"
+    }
     rows = summary_rows(out)
     assert [(r["mode"], r["topology"], r["broadcast"], r["seeds"]) for r in rows] == [
         ("gossip", "ring", "flood", "2"),
@@ -269,6 +277,162 @@ def test_a_run_rejecting_its_arguments_is_one_line(capsys: pytest.CaptureFixture
     assert info.value.exit_code == 2
     last = capsys.readouterr().err.strip().splitlines()[-1]
     assert last.startswith("error: run ucrl2 M=2 seed=0 failed: ")
+
+
+def test_rerun_skips_finished_runs_and_more_seeds_run_only_the_new(
+    tmp_path: Path, tiny: Path
+) -> None:
+    out = tmp_path / "out"
+    store = out / "results.sqlite"
+    first = runner.invoke(app, ["run", str(tiny), "--out", str(out), "--jobs", "1"])
+    assert first.exit_code == 0, first.output
+    assert "skipped" not in first.stderr and "nothing to run" not in first.stderr
+    again = runner.invoke(app, ["run", str(tiny), "--out", str(out), "--jobs", "1"])
+    assert again.exit_code == 0, again.output
+    assert f"all 4 runs are already in {store}: nothing to run" in again.stderr
+    assert "runs 0:" not in again.stderr  # no progress bar: nothing ran
+    assert again.stdout == first.stdout
+    more = runner.invoke(app, ["run", str(tiny), "--out", str(out), "--seeds", "2", "-j", "1"])
+    assert more.exit_code == 0, more.output
+    assert f"skipped 4 of 8 runs already in {store}; running 4" in more.stderr
+    assert {r["seeds"] for r in summary_rows(out)} == {"2"}
+    fewer = runner.invoke(app, ["run", str(tiny), "--out", str(out), "--seeds", "1", "-j", "1"])
+    assert fewer.exit_code == 0 and "all 4 runs are already in" in fewer.stderr
+    assert {r["seeds"] for r in summary_rows(out)} == {"1"}  # the seeds of this sweep
+
+
+def test_another_scenario_in_the_same_dir_is_refused(tmp_path: Path, tiny: Path) -> None:
+    out = tmp_path / "out"
+    assert runner.invoke(app, ["run", str(tiny), "--out", str(out), "-j", "1"]).exit_code == 0
+    before = (out / "summary.csv").read_text()
+    result = runner.invoke(app, ["run", str(tiny), "--out", str(out), "--horizon", "500"])
+    assert result.exit_code == 2
+    assert result.stderr.strip() == (
+        f"error: {out / 'results.sqlite'} holds the runs of scenario 'tiny' with other "
+        "settings: run.horizon is 1000 there and 500 here; use another output directory "
+        f"(--out), or delete {out / 'results.sqlite'} to start over"
+    )
+    assert result.stdout == "" and (out / "summary.csv").read_text() == before
+    other = tmp_path / "other.toml"
+    other.write_text(TINY.replace('kind = "riverswim"', 'kind = "gridworld"'))
+    result = runner.invoke(app, ["run", str(other), "--out", str(out)])
+    assert result.exit_code == 2
+    assert 'environment.kind is "riverswim" there and "gridworld" here' in result.stderr
+
+
+def test_plot_and_report_regenerate_from_the_store_alone(tmp_path: Path) -> None:
+    scenario = tmp_path / "fleet.toml"
+    scenario.write_text(FLEET.replace("latency = 1.5", "latency = [0, 1.5]"))
+    out = tmp_path / "out"
+    run = runner.invoke(app, ["run", str(scenario), "--out", str(out), "--jobs", "1"])
+    assert run.exit_code == 0, run.output
+    scenario.unlink()  # from the store alone
+    kept = {"results.sqlite"}
+    for path in out.iterdir():
+        if path.name not in kept:
+            path.unlink()
+    result = runner.invoke(app, ["plot", str(out)])
+    assert result.exit_code == 0, result.output
+    figures = {f"{stem}.{fmt}" for stem in ("regret", "rounds", "latency", "contributions")
+               for fmt in ("png", "pdf")}  # fmt: skip
+    assert {p.name for p in out.iterdir()} == kept | figures
+    assert result.stderr.startswith(f"wrote 8 files to {out}: regret.png, regret.pdf")
+    result = runner.invoke(app, ["report", str(out)])
+    assert result.exit_code == 0, result.output
+    assert {p.name for p in out.iterdir()} == (
+        kept | figures | {"report.md", "summary.csv", "runs.csv", "scenario.json"}
+    )
+    assert result.stdout == run.stdout  # the same summary table
+    assert "latency" in result.stdout and "± " in result.stdout
+    report = (out / "report.md").read_text()
+    assert report.startswith("# fleet\n")
+    assert "| algorithm | M | latency | speeds | seeds | T | regret/agent |" in report
+    for stem in ("regret", "rounds", "latency", "contributions"):
+        assert f"]({stem}.png)" in report and f"]({stem}.pdf)" in report
+    assert json.loads((out / "scenario.json").read_text())["run"]["latency"] == [0.0, 1.5]
+
+
+def test_plot_and_report_errors_exit_2(tmp_path: Path) -> None:
+    for command in ("plot", "report"):
+        result = runner.invoke(app, [command, str(tmp_path)])
+        assert result.exit_code == 2
+        assert result.stderr.strip() == (
+            f"error: {tmp_path} has no results store (results.sqlite); run `actorrl run "
+            f"SCENARIO.toml --out {tmp_path}` first"
+        )
+        result = runner.invoke(app, [command, str(tmp_path / "missing")])
+        assert result.exit_code == 2
+        assert "is not a directory with a results store" in result.stderr
+        assert not (tmp_path / "missing").exists()
+    (tmp_path / "results.sqlite").write_bytes(b"garbage" * 100)
+    result = runner.invoke(app, ["report", str(tmp_path)])
+    assert result.exit_code == 2 and "is not an actorrl results store" in result.stderr
+    assert "Traceback" not in result.output
+    empty = tmp_path / "empty"
+    from actorrl.experiments import Store
+
+    Store.create(empty).close()
+    result = runner.invoke(app, ["plot", str(empty)])
+    assert result.exit_code == 2 and "has no scenario yet" in result.stderr
+
+
+def test_an_interrupted_sweep_is_reported_by_plot_and_report(tmp_path: Path, tiny: Path) -> None:
+    from actorrl.experiments import Store, expand, load
+
+    out = tmp_path / "out"
+    scenario = load(tiny).with_overrides(out_dir=out)
+    specs = expand(scenario)
+    with Store.create(out) as store:  # what a sweep killed after its first run leaves
+        store.bind(scenario, specs)
+        store.put(specs[0], sweep.execute(specs[0]))
+    result = runner.invoke(app, ["report", str(out)])
+    assert result.exit_code == 0, result.output
+    assert result.stderr.startswith(
+        "warning: 3 of 4 runs of the sweep are not in the store (an interrupted sweep); "
+        "the outputs cover the 1 finished runs"
+    )
+    assert "**Incomplete sweep**: 3 of 4 runs" in (out / "report.md").read_text()
+    resumed = runner.invoke(app, ["run", str(tiny), "--out", str(out), "--jobs", "1"])
+    assert resumed.exit_code == 0 and "skipped 1 of 4 runs" in resumed.stderr
+    assert "Incomplete" not in (out / "report.md").read_text()
+
+
+def test_ctrl_c_keeps_the_finished_runs(
+    tmp_path: Path, tiny: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    from actorrl.experiments import Store, executors
+
+    def interrupted(specs, *, executor, jobs, on_done):  # the first run, then Ctrl-C
+        on_done(specs[0], sweep.execute(specs[0]))
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(executors, "run_specs", interrupted)
+    out = tmp_path / "out"
+    result = runner.invoke(app, ["run", str(tiny), "--out", str(out), "--jobs", "1"])
+    assert result.exit_code == 130
+    assert result.stderr.strip().splitlines()[-1] == (
+        f"interrupted: 1 of 4 runs are in {out / 'results.sqlite'}; run the same command "
+        "again to resume"
+    )
+    assert {p.name for p in out.iterdir()} == {"results.sqlite"}  # no outputs
+    with Store.open(out) as store:
+        assert len(store.keys()) == 1 and len(store.missing()) == 3
+
+
+def test_executor_errors_exit_2(
+    tmp_path: Path, tiny: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    out = tmp_path / "out"
+    result = runner.invoke(app, ["run", str(tiny), "--out", str(out), "--executor", "dask"])
+    assert result.exit_code == 2
+    assert result.stderr.strip() == "error: --executor must be one of local, ray, got 'dask'"
+    monkeypatch.setitem(sys.modules, "ray", None)  # as if Ray were not installed
+    result = runner.invoke(app, ["run", str(tiny), "--out", str(out), "--executor", "ray"])
+    assert result.exit_code == 2
+    assert result.stderr.strip() == (
+        "error: the ray executor needs Ray, which is not installed: pip install 'actorrl[ray]'"
+    )
+    assert not out.exists()
 
 
 def console_script() -> str:

@@ -1,5 +1,15 @@
-"""Experiments: scenario files, sweeps over them, summary tables and figures."""
+"""Experiments: scenario files, sweeps over them, a results store, executors, summary
+tables, figures and reports."""
 
+from actorrl.experiments.executors import (
+    EXECUTORS,
+    ExecutorError,
+    SweepOutcome,
+    run_ray,
+    run_specs,
+    run_sweep,
+)
+from actorrl.experiments.report import StoredSweep, load_dir, render_report
 from actorrl.experiments.scenario import (
     ALGORITHMS,
     ENGINES,
@@ -10,6 +20,15 @@ from actorrl.experiments.scenario import (
     ScenarioError,
     load,
     loads,
+)
+from actorrl.experiments.store import (
+    STORE_NAME,
+    Store,
+    StoredRun,
+    StoreError,
+    decode_result,
+    encode_result,
+    run_key,
 )
 from actorrl.experiments.summary import (
     SummaryRow,
@@ -24,19 +43,35 @@ __all__ = [
     "ALGORITHMS",
     "ENGINES",
     "ENVIRONMENTS",
+    "EXECUTORS",
+    "STORE_NAME",
     "EnvironmentSpec",
+    "ExecutorError",
     "RunConfig",
     "RunError",
     "RunSpec",
     "Scenario",
     "ScenarioError",
+    "Store",
+    "StoreError",
+    "StoredRun",
+    "StoredSweep",
     "SummaryRow",
+    "SweepOutcome",
+    "decode_result",
+    "encode_result",
     "expand",
     "load",
+    "load_dir",
     "loads",
     "mean_ci",
+    "render_report",
     "render_table",
     "run_all",
+    "run_key",
+    "run_ray",
+    "run_specs",
+    "run_sweep",
     "summarize",
     "t_quantile_975",
     "write_outputs",

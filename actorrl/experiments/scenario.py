@@ -26,7 +26,8 @@ The actors engine also takes heterogeneous speeds, a broadcast latency and a tri
     [run]
     engine = "actors"
     agents = [3]           # with per-agent speeds, every count must equal their number
-    latency = 0.5          # simulated time; default 0 (the instant pause)
+    latency = 0.5          # simulated time; default 0 (the instant pause); a list such as
+                           # [0, 1, 10] adds a sweep axis
     trigger = "paper"      # "paper" (default) | "speed-aware" (dist-ucrl only)
     speeds = [1.0, 2.0, 0.5]   # constant speeds; or a [run.speeds] table instead:
 
@@ -164,7 +165,7 @@ class FaultsTable(msgspec.Struct, frozen=True, forbid_unknown_fields=True, kw_on
     loss: float = _FAULT_DEFAULTS["loss"]
     duplicate: float = _FAULT_DEFAULTS["duplicate"]
     jitter: float = _FAULT_DEFAULTS["jitter"]
-    retransmit_after: float = _FAULT_DEFAULTS["retransmit_after"]
+    retransmit_after: float | None = _FAULT_DEFAULTS["retransmit_after"]
     seed: int = _FAULT_DEFAULTS["seed"]
     crashes: tuple[tuple[int, float], ...] = _FAULT_DEFAULTS["crashes"]
     peer_timeout: float = _FAULT_DEFAULTS["peer_timeout"]
@@ -177,8 +178,10 @@ class FaultsTable(msgspec.Struct, frozen=True, forbid_unknown_fields=True, kw_on
 class RunConfig(msgspec.Struct, frozen=True, forbid_unknown_fields=True, kw_only=True):
     """The ``[run]`` table: the axes of the sweep and the settings shared by every run.
 
-    ``topology`` is kept as written but normalised to tuples: a name, an edge list
-    ``((u, v), ...)`` or a tuple of those (a sweep axis); see :attr:`topology_values`.
+    ``latency`` is a number or a list of numbers (a sweep axis, see
+    :attr:`latency_values`). ``topology`` is kept as written but normalised to tuples: a
+    name, an edge list ``((u, v), ...)`` or a tuple of those (a sweep axis); see
+    :attr:`topology_values`.
     ``topology`` and ``broadcast`` are filled in (``"complete"``, ``"flood"``) at load
     time in gossip mode and stay ``None`` in central mode.
     """
@@ -189,7 +192,7 @@ class RunConfig(msgspec.Struct, frozen=True, forbid_unknown_fields=True, kw_only
     seeds: int | tuple[int, ...] = 1
     engine: str = "reference"
     speeds: tuple[float, ...] | SpeedsTable | None = None
-    latency: float = 0.0
+    latency: float | tuple[float, ...] = 0.0
     trigger: str = "paper"
     period: int | None = None
     checkpoints: int | None = None
@@ -204,6 +207,13 @@ class RunConfig(msgspec.Struct, frozen=True, forbid_unknown_fields=True, kw_only
         if isinstance(self.seeds, int):
             return tuple(range(self.seeds))
         return self.seeds
+
+    @property
+    def latency_values(self) -> tuple[float, ...]:
+        """The latencies to sweep over: ``latency`` itself, or the list given."""
+        if isinstance(self.latency, tuple):
+            return self.latency
+        return (self.latency,)
 
     @property
     def speed_values(self) -> tuple[float, ...] | None:
@@ -460,12 +470,7 @@ def _check_run(run: RunConfig, source: str) -> None:
             source, "run.mode", f"unknown mode {run.mode!r}; allowed: {', '.join(MODES)}"
         )
     _check_speeds(run.speeds, source)
-    if not (math.isfinite(run.latency) and run.latency >= 0):
-        raise ScenarioError(
-            source,
-            "run.latency",
-            f"must be a finite number >= 0 (simulated time), got {run.latency}",
-        )
+    _check_latency(run.latency, source)
     if run.trigger not in TRIGGERS:
         raise ScenarioError(
             source,
@@ -503,13 +508,36 @@ def _check_run(run: RunConfig, source: str) -> None:
         _check_lockstep(run, source)
     _check_speed_count(run, source)
     without_pause = [a for a in run.algorithms if a not in ("dist-ucrl", "ucrl2")]
-    if run.latency and without_pause:
+    for path, latency in _latency_entries(run.latency):
+        if latency and without_pause:
+            raise ScenarioError(
+                source,
+                path,
+                f"delays dist-UCRL's pause broadcast, but {without_pause[0]!r} has no pause: "
+                "put it in a scenario with latency = 0",
+            )
+
+
+def _latency_entries(latency: float | tuple[float, ...]) -> list[tuple[str, float]]:
+    """``run.latency`` as (key path, value) pairs: one for a number, one per list entry."""
+    if isinstance(latency, tuple):
+        return [(f"run.latency[{i}]", value) for i, value in enumerate(latency)]
+    return [("run.latency", latency)]
+
+
+def _check_latency(latency: float | tuple[float, ...], source: str) -> None:
+    """A latency, or a non-empty list of distinct latencies, each finite and >= 0."""
+    if isinstance(latency, tuple) and not latency:
         raise ScenarioError(
-            source,
-            "run.latency",
-            f"delays dist-UCRL's pause broadcast, but {without_pause[0]!r} has no pause: "
-            "put it in a scenario with latency = 0",
+            source, "run.latency", "must not be empty: give a number or a list such as [0, 1]"
         )
+    for path, value in _latency_entries(latency):
+        if not (math.isfinite(value) and value >= 0):
+            raise ScenarioError(
+                source, path, f"must be a finite number >= 0 (simulated time), got {value}"
+            )
+    if isinstance(latency, tuple):
+        _check_unique(latency, "run.latency", source)
 
 
 def _check_speeds(speeds: tuple[float, ...] | SpeedsTable | None, source: str) -> None:
@@ -573,13 +601,14 @@ def _check_lockstep(run: RunConfig, source: str) -> None:
                 f"{engine} steps every agent at speed 1, got {value}; "
                 f"{use_actors} for other speeds",
             )
-    if run.latency != 0:
-        raise ScenarioError(
-            source,
-            "run.latency",
-            f"{engine} models the instant pause (latency 0), got {run.latency}; "
-            f"{use_actors} for a broadcast latency",
-        )
+    for key, latency in _latency_entries(run.latency):
+        if latency != 0:
+            raise ScenarioError(
+                source,
+                key,
+                f"{engine} models the instant pause (latency 0), got {latency}; "
+                f"{use_actors} for a broadcast latency",
+            )
     if run.trigger != "paper":
         raise ScenarioError(
             source,
@@ -824,6 +853,8 @@ def _check_faults(faults: FaultsTable, agents: Sequence[int], source: str) -> se
         )
     for key in ("retransmit_after", "peer_timeout"):
         value = getattr(faults, key)
+        if value is None:  # retransmit_after: actorrl.Faults picks a round trip
+            continue
         if not (math.isfinite(value) and value > 0):
             raise ScenarioError(
                 source,

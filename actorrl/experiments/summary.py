@@ -68,7 +68,7 @@ def mean_ci_curve(curves: np.ndarray) -> tuple[np.ndarray, np.ndarray | None]:
     return curves.mean(axis=0), half
 
 
-GroupKey = tuple[str, int, float, str, str, str | None, str | None]
+GroupKey = tuple[str, int, float, str, str, str | None, str | None, str, float, str | None]
 
 _MAX_SHOWN_EDGES = 12
 
@@ -102,6 +102,109 @@ def broadcast_label(result: SimulationResult) -> str | None:
     return None if value is None else str(value)
 
 
+def latency_of(result: SimulationResult) -> float:
+    """The run's broadcast (central) or per-hop (gossip) latency, as the sweep recorded it
+    in ``details["latency"]`` (0: the instant pause)."""
+    return float(result.details.get("latency", 0.0))
+
+
+def speeds_label(result: SimulationResult) -> str | None:
+    """The fleet's speeds and step-duration model, ``None`` for unit constant speeds.
+
+    ``"0.5,1,1,2"`` for constant speeds, ``"lognormal σ=0.5: 0.5,1,1,2"`` for random
+    durations (recorded by the sweep in ``details["durations"]``), ``"exponential"`` for
+    random durations at unit speeds.
+    """
+    speeds = None if result.speeds is None else np.asarray(result.speeds, dtype=float)
+    values = None
+    if speeds is not None and not np.all(speeds == 1.0):
+        values = ",".join(f"{v:g}" for v in speeds)
+    model = result.details.get("durations")
+    name = None
+    if model is not None:
+        name = str(model.get("kind"))
+        if "sigma" in model:
+            name += f" σ={float(model['sigma']):g}"
+    if name is None:
+        return values
+    return name if values is None else f"{name}: {values}"
+
+
+def network_label(result: SimulationResult) -> str:
+    """``central``, or a gossip run's topology (``ring (tree)`` with the spanning tree)."""
+    if result.mode != "gossip":
+        return result.mode
+    name = topology_label(result) or "?"
+    return f"{name} (tree)" if broadcast_label(result) == "spanning-tree" else name
+
+
+def is_heterogeneous(result: SimulationResult) -> bool:
+    """Whether the agents of the run have different speeds."""
+    return result.speeds is not None and len(np.unique(np.asarray(result.speeds))) > 1
+
+
+CONFIG_FIELDS: tuple[str, ...] = (
+    "algorithm", "M", "network", "latency", "speeds", "trigger", "engine", "T",
+)  # fmt: skip
+
+
+def config_fields(result: SimulationResult) -> dict[str, Any]:
+    """The settings that make up a run's configuration, by name (see :data:`CONFIG_FIELDS`)."""
+    return {
+        "algorithm": result.algorithm,
+        "M": result.agents,
+        "network": network_label(result),
+        "latency": latency_of(result),
+        "speeds": speeds_label(result),
+        "trigger": result.trigger,
+        "engine": result.engine,
+        "T": float(result.horizon),
+    }
+
+
+def varying_fields(results: Iterable[SimulationResult]) -> list[str]:
+    """The names of :data:`CONFIG_FIELDS` whose values differ between ``results``."""
+    values: dict[str, set[Any]] = {name: set() for name in CONFIG_FIELDS}
+    for result in results:
+        for name, value in config_fields(result).items():
+            values[name].add(value)
+    return [name for name in CONFIG_FIELDS if len(values[name]) > 1]
+
+
+def config_label(
+    result: SimulationResult,
+    shown: Iterable[str],
+    *,
+    always: Sequence[str] = ("algorithm", "M"),
+) -> str:
+    """A label such as ``dist-ucrl, M=4, ring, latency 1``: the fields ``always`` and the
+    fields of ``shown`` (typically :func:`varying_fields`), in :data:`CONFIG_FIELDS` order."""
+    fields = config_fields(result)
+    wanted = set(always) | set(shown)
+    parts = []
+    for name in CONFIG_FIELDS:
+        if name not in wanted:
+            continue
+        value = fields[name]
+        if name == "algorithm":
+            parts.append(str(value))
+        elif name == "M":
+            parts.append(f"M={value}")
+        elif name == "network":
+            parts.append(str(value))
+        elif name == "latency":
+            parts.append(f"latency {value:g}")
+        elif name == "speeds":
+            parts.append("speeds 1" if value is None else f"speeds {value}")
+        elif name == "trigger":
+            parts.append(f"{value} trigger")
+        elif name == "T":
+            parts.append(f"T={_time(value)}")
+        else:
+            parts.append(str(value))
+    return ", ".join(parts)
+
+
 def per_round(result: SimulationResult) -> tuple[float | None, float | None]:
     """Messages and bytes per sync round after the initial one (``None`` without one)."""
     rounds = result.sync_rounds - 1
@@ -128,6 +231,9 @@ def group_key(result: SimulationResult) -> GroupKey:
         result.mode,
         topology_label(result),
         broadcast_label(result),
+        result.trigger,
+        latency_of(result),
+        speeds_label(result),
     )
 
 
@@ -165,6 +271,9 @@ class SummaryRow:
     messages_per_round_mean: float | None
     bytes_per_round_mean: float | None
     round_latency_mean: float | None
+    trigger: str = "paper"
+    latency: float = 0.0
+    speeds: str | None = None
 
 
 def _mean_of(values: Iterable[float | None]) -> float | None:
@@ -201,6 +310,9 @@ def summarize_group(results: Sequence[SimulationResult]) -> SummaryRow:
         messages_per_round_mean=_mean_of(m for m, _ in rates),
         bytes_per_round_mean=_mean_of(b for _, b in rates),
         round_latency_mean=_mean_of(round_latency(r) for r in results),
+        trigger=first.trigger,
+        latency=latency_of(first),
+        speeds=speeds_label(first),
     )
 
 
@@ -243,6 +355,9 @@ def run_record(result: SimulationResult) -> dict[str, Any]:
         "round_latency_mean": round_latency(result),
         "policies_agree": details.get("policies_agree") if gossip else None,
         "failures": len(details.get("failures", ())) if gossip else None,
+        "trigger": result.trigger,
+        "latency": latency_of(result),
+        "speeds": speeds_label(result),
     }
 
 
@@ -251,9 +366,13 @@ def render_table(rows: Sequence[SummaryRow], title: str | None = None) -> Table:
 
     When a row is a gossip run, the table adds its network (``central`` for the
     coordinator, else the topology, with ``(tree)`` for the spanning-tree broadcast) and
-    the messages per sync round.
+    the messages per sync round; a ``latency`` column when a row has a latency, and
+    ``speeds`` and ``trigger`` columns when the rows differ in them.
     """
     gossip = any(row.mode == "gossip" for row in rows)
+    latency = any(row.latency for row in rows)
+    speeds = len({row.speeds for row in rows}) > 1
+    trigger = len({row.trigger for row in rows}) > 1
     table = Table(title=title, box=box.SIMPLE_HEAD)
     # with the network column the table may be too wide: only the network then wraps
     numbers: dict[str, Any] = {"justify": "right", "no_wrap": gossip}
@@ -261,6 +380,12 @@ def render_table(rows: Sequence[SummaryRow], title: str | None = None) -> Table:
     table.add_column("M", **numbers)
     if gossip:
         table.add_column("network", overflow="fold")
+    if latency:
+        table.add_column("latency", **numbers)
+    if speeds:
+        table.add_column("speeds", overflow="fold")
+    if trigger:
+        table.add_column("trigger", no_wrap=True)
     table.add_column("seeds", **numbers)
     table.add_column("T", **numbers)
     table.add_column("regret/agent", **numbers)
@@ -272,6 +397,12 @@ def render_table(rows: Sequence[SummaryRow], title: str | None = None) -> Table:
         table.add_column("msgs/round", **numbers)
     for row in rows:
         network = [_network(row)] if gossip else []
+        if latency:
+            network.append(f"{row.latency:g}")
+        if speeds:
+            network.append(row.speeds or "1")
+        if trigger:
+            network.append(row.trigger)
         rate = row.messages_per_round_mean
         extra = [("" if rate is None else f"{rate:.1f}")] if gossip else []
         table.add_row(

@@ -2,9 +2,11 @@
 
 from __future__ import annotations
 
-import csv
 import dataclasses
 import multiprocessing
+import os
+import threading
+import time
 from collections.abc import Callable, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass
@@ -15,7 +17,6 @@ import msgspec
 
 from actorrl import topology as topologies
 from actorrl.durations import DurationModel
-from actorrl.experiments import plots, summary
 from actorrl.experiments.scenario import EnvironmentSpec, Scenario, TopologySpec
 from actorrl.result import SimulationResult
 from actorrl.runtime.network import Faults
@@ -82,8 +83,11 @@ class RunSpec:
         return kwargs
 
     def label(self) -> str:
-        """A short name such as ``dist-ucrl M=4 seed=0`` (``... gossip ring`` in gossip mode)."""
+        """A short name such as ``dist-ucrl M=4 seed=0`` (``... latency=1`` with a latency,
+        ``... gossip ring`` in gossip mode)."""
         label = f"{self.algorithm} M={self.agents} seed={self.seed}"
+        if self.latency:
+            label += f" latency={self.latency:g}"
         if self.mode == "central":
             return label
         name = self.topology if isinstance(self.topology, str) else "edge list"
@@ -108,8 +112,9 @@ class RunError(RuntimeError):
 
 
 def expand(scenario: Scenario) -> list[RunSpec]:
-    """All runs of a scenario: algorithms x agents x topologies x seeds, in that nesting
-    order (one topology, ``None``, in central mode)."""
+    """All runs of a scenario: algorithms x agents x topologies x latencies x seeds, in that
+    nesting order (one topology, ``None``, in central mode; one latency unless
+    ``run.latency`` is a list)."""
     run = scenario.run
     speeds = run.speeds_argument()
     faults = run.faults_argument()
@@ -125,7 +130,7 @@ def expand(scenario: Scenario) -> list[RunSpec]:
             period=run.period,
             checkpoints=run.checkpoints,
             speeds=speeds,
-            latency=run.latency,
+            latency=latency,
             trigger=run.trigger,
             mode=run.mode,
             topology=topology,
@@ -135,6 +140,7 @@ def expand(scenario: Scenario) -> list[RunSpec]:
         for algorithm in run.algorithms
         for agents in run.agents
         for topology in run.topology_values
+        for latency in run.latency_values
         for seed in run.seed_values
     ]
 
@@ -153,20 +159,32 @@ def _mdp(environment: EnvironmentSpec) -> Any:
 def execute(spec: RunSpec) -> SimulationResult:
     """Run one simulation (in this process).
 
-    Gossip results are labelled so that the summary keeps configurations apart: the
-    algorithm as requested (gossip mode reports ``"ucrl2"`` runs as ``"dist-ucrl"``, the
-    same trajectory at M = 1), and an explicit edge list in ``details["edges"]`` (the
+    Results are labelled with the settings a :class:`SimulationResult` does not carry, so
+    that summaries and figures (which only see results) keep configurations apart:
+    a non-zero latency in ``details["latency"]``, a random step-duration model in
+    ``details["durations"]`` (``{"kind": "lognormal", "sigma": 0.5}``), and in gossip mode
+    the algorithm as requested (gossip mode reports ``"ucrl2"`` runs as ``"dist-ucrl"``,
+    the same trajectory at M = 1) and an explicit edge list in ``details["edges"]`` (the
     runtime names every edge list ``"edges"``).
     """
     result = simulate(_mdp(spec.environment), **spec.simulate_kwargs())
-    if spec.mode == "central":
-        return result
     changes: dict[str, Any] = {}
-    if result.algorithm != spec.algorithm:
-        changes["algorithm"] = spec.algorithm
-    if spec.topology is not None and not isinstance(spec.topology, str):
-        edges = topologies.from_edges(spec.agents, spec.topology).edges
-        changes["details"] = {**result.details, "edges": [list(e) for e in edges]}
+    details: dict[str, Any] = {}
+    if spec.latency:
+        details["latency"] = float(spec.latency)
+    if isinstance(spec.speeds, DurationModel) and spec.speeds.kind != "constant":
+        model: dict[str, Any] = {"kind": spec.speeds.kind}
+        if spec.speeds.kind == "lognormal":
+            model["sigma"] = float(spec.speeds.sigma)
+        details["durations"] = model
+    if spec.mode != "central":
+        if result.algorithm != spec.algorithm:
+            changes["algorithm"] = spec.algorithm
+        if spec.topology is not None and not isinstance(spec.topology, str):
+            edges = topologies.from_edges(spec.agents, spec.topology).edges
+            details["edges"] = [list(e) for e in edges]
+    if details:
+        changes["details"] = {**result.details, **details}
     return dataclasses.replace(result, **changes) if changes else result
 
 
@@ -202,7 +220,12 @@ def _in_pool(specs: Sequence[RunSpec], jobs: int, on_done: OnDone) -> list[Simul
     results: list[SimulationResult | None] = [None] * len(specs)
     order = sorted(range(len(specs)), key=lambda i: -specs[i].cost)
     context = multiprocessing.get_context("spawn")
-    pool = ProcessPoolExecutor(max_workers=min(jobs, len(specs)), mp_context=context)
+    pool = ProcessPoolExecutor(
+        max_workers=min(jobs, len(specs)),
+        mp_context=context,
+        initializer=_exit_with_parent,
+        initargs=(os.getpid(),),
+    )
     try:
         futures = {pool.submit(execute, specs[i]): i for i in order}
         for future in as_completed(futures):
@@ -219,6 +242,24 @@ def _in_pool(specs: Sequence[RunSpec], jobs: int, on_done: OnDone) -> list[Simul
     return [r for r in results if r is not None]
 
 
+def _exit_with_parent(parent: int, period: float = 0.5) -> None:
+    """Pool worker initializer: exit once the sweep's process is gone.
+
+    A worker whose parent was killed (SIGKILL leaves no chance to stop the pool) would
+    otherwise wait for work forever: it holds the write end of its own task queue, so it
+    never sees end-of-file. A daemon thread checks the parent every ``period`` seconds
+    (a compiled loop holding the GIL delays the check to the end of the current run).
+    """
+
+    def watch() -> None:
+        while True:
+            time.sleep(period)
+            if os.getppid() != parent:
+                os._exit(1)
+
+    threading.Thread(target=watch, name="actorrl-exit-with-parent", daemon=True).start()
+
+
 def _terminate(pool: ProcessPoolExecutor) -> None:
     """Stop the workers now, runs in flight included (compiled loops ignore signals)."""
     terminate = getattr(pool, "terminate_workers", None)  # Python >= 3.14
@@ -233,29 +274,8 @@ def _terminate(pool: ProcessPoolExecutor) -> None:
 def write_outputs(
     out_dir: str | Path, scenario: Scenario, results: Sequence[SimulationResult]
 ) -> list[Path]:
-    """Write a sweep's summary tables, figures and resolved scenario; return the paths."""
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    written = [_write_json(out / "scenario.json", scenario.to_dict())]
-    written.append(_write_csv(out / "summary.csv", summary.summary_records(results)))
-    written.append(_write_csv(out / "runs.csv", [summary.run_record(r) for r in results]))
-    title = scenario.description or scenario.name
-    written += plots.save_figure(plots.regret_figure(results, title=title), out / "regret")
-    rounds = plots.rounds_figure(results, title=title)
-    if rounds is not None:
-        written += plots.save_figure(rounds, out / "rounds")
-    return written
+    """Write a sweep's resolved scenario, summary tables, figures and report from
+    ``results``; return the paths (see :func:`actorrl.experiments.report.write_outputs`)."""
+    from actorrl.experiments import report
 
-
-def _write_json(path: Path, data: Any) -> Path:
-    path.write_bytes(msgspec.json.format(msgspec.json.encode(data), indent=2) + b"\n")
-    return path
-
-
-def _write_csv(path: Path, records: Sequence[dict[str, Any]]) -> Path:
-    with path.open("w", newline="", encoding="utf-8") as handle:
-        if records:
-            writer = csv.DictWriter(handle, fieldnames=list(records[0]))
-            writer.writeheader()
-            writer.writerows({k: "" if v is None else v for k, v in r.items()} for r in records)
-    return path
+    return report.write_outputs(out_dir, scenario.to_dict(), results)

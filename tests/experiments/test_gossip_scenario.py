@@ -321,7 +321,7 @@ def test_expand_is_algorithms_by_agents_by_topologies_by_seeds() -> None:
         "mode": "gossip",
         "topology": "ring",
     }
-    assert specs[0].label() == "dist-ucrl M=4 seed=0 gossip ring"
+    assert specs[0].label() == "dist-ucrl M=4 seed=0 latency=1 gossip ring"
 
 
 def test_expand_passes_broadcast_faults_and_edge_lists() -> None:

@@ -116,6 +116,50 @@ def test_actors_engine_with_a_speed_list_latency_and_trigger() -> None:
     assert run.trigger == "speed-aware"
 
 
+def test_latency_list_is_a_sweep_axis() -> None:
+    from actorrl.experiments import expand
+
+    text = ACTORS.replace('"dist-ucrl", "mod-ucrl2"', '"dist-ucrl"') + "latency = [0, 1, 10]\n"
+    s = loads(text)
+    assert s.run.latency == (0.0, 1.0, 10.0) and s.run.latency_values == (0.0, 1.0, 10.0)
+    assert all(isinstance(v, float) for v in s.run.latency)
+    assert loads(ACTORS).run.latency_values == (0.0,)
+    specs = expand(s)
+    assert [(spec.latency, spec.seed) for spec in specs] == [
+        (latency, seed) for latency in (0.0, 1.0, 10.0) for seed in (0, 1)
+    ]
+    assert "latency" not in specs[0].simulate_kwargs()
+    assert specs[2].simulate_kwargs()["latency"] == 1
+    assert specs[2].label() == "dist-ucrl M=3 seed=0 latency=1"
+    assert json.loads(json.dumps(s.to_dict()))["run"]["latency"] == [0.0, 1.0, 10.0]
+    # mod-UCRL2 has no pause, but a list of zero latencies is no latency
+    assert loads(ACTORS + "latency = [0]\n").run.latency_values == (0.0,)
+
+
+@pytest.mark.parametrize(
+    ("extra", "message"),
+    [
+        ("latency = []\n", r"^s\.toml: run\.latency: must not be empty: give a number or a list"),
+        ("latency = [0, -1]\n", r"^s\.toml: run\.latency\[1\]: must be a finite number >= 0 "),
+        ("latency = [1, 1]\n", r"^s\.toml: run\.latency\[1\]: duplicate value 1\.0$"),
+        ('latency = [1, "2"]\n', r"^s\.toml: run\.latency\[1\]: expected float, got string$"),
+        ("latency = [0, 2]\n", r"^s\.toml: run\.latency\[1\]: delays dist-UCRL's pause broadcast, "
+         r"but 'mod-ucrl2' has no pause"),
+    ],
+)
+def test_latency_list_errors(extra: str, message: str) -> None:
+    assert re.search(message, error(ACTORS + extra)), error(ACTORS + extra)
+
+
+def test_latency_list_on_the_reference_engine_names_the_entry() -> None:
+    text = BASE.replace('"dist-ucrl", "mod-ucrl2"', '"dist-ucrl"') + "latency = [0, 0.5]\n"
+    assert re.search(
+        r"^s\.toml: run\.latency\[1\]: engine 'reference' models the instant pause \(latency 0\)"
+        r", got 0\.5; set engine = \"actors\"",
+        error(text),
+    )
+
+
 @pytest.mark.parametrize(
     ("table", "model"),
     [
@@ -254,7 +298,10 @@ def test_to_dict_round_trips() -> None:
         (ACTORS + "latency = 1\n", r"run\.latency: delays dist-UCRL's pause broadcast, but "
          r"'mod-ucrl2' has no pause"),
         (ACTORS + "latency = nan\n", r"run\.latency: must be a finite number >= 0 .*got nan"),
-        (ACTORS + 'latency = "1"\n', r"^s\.toml: run\.latency: expected float, got string$"),
+        (
+            ACTORS + 'latency = "1"\n',
+            r"^s\.toml: run\.latency: expected float or array, got string$",
+        ),
         (
             ACTORS + "speeds = [1, 0, 2]\n",
             r"^s\.toml: run\.speeds\[1\]: must be a finite number > 0 \(a speed\), got 0\.0$",

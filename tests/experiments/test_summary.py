@@ -10,12 +10,15 @@ import numpy as np
 import pytest
 
 from actorrl.experiments.summary import (
+    config_label,
     mean_ci,
     mean_ci_curve,
     render_table,
     run_record,
+    speeds_label,
     summarize,
     t_quantile_975,
+    varying_fields,
 )
 from actorrl.result import SimulationResult
 
@@ -195,3 +198,58 @@ def test_the_table_names_the_network_of_mixed_rows() -> None:
     assert [line.split()[2] for line in lines[3:6]] == ["central", "ring", "ring"]
     assert "(tree)" in "".join(lines[5:7])  # the spanning-tree row (it may wrap)
     assert lines[4].split()[-1] == "21.0"  # 42 messages over 2 rounds
+
+
+def test_latency_speeds_and_trigger_keep_configurations_apart() -> None:
+    base = fake_result("dist-ucrl", 2, 0, 10.0)
+    slow = dataclasses.replace(base, details={"latency": 1.5})
+    fleet = dataclasses.replace(base, speeds=np.array([1.0, 2.0]),
+                                details={"durations": {"kind": "lognormal", "sigma": 0.5}})
+    aware = dataclasses.replace(base, trigger="speed-aware")
+    rows = summarize([base, slow, fleet, aware, dataclasses.replace(slow, seed=1)])
+    assert [(r.latency, r.speeds, r.trigger, r.seeds) for r in rows] == [
+        (0.0, None, "paper", 1),
+        (1.5, None, "paper", 2),
+        (0.0, "lognormal σ=0.5: 1,2", "paper", 1),
+        (0.0, None, "speed-aware", 1),
+    ]
+    record = run_record(fleet)
+    assert (record["latency"], record["speeds"], record["trigger"]) == (
+        0.0, "lognormal σ=0.5: 1,2", "paper"
+    )
+    assert list(record)[:8] == [
+        "algorithm", "agents", "seed", "horizon", "engine", "mode", "topology", "broadcast",
+    ]
+
+
+def test_speeds_label() -> None:
+    base = fake_result("dist-ucrl", 3, 0, 1.0)
+    assert speeds_label(base) is None
+    assert speeds_label(dataclasses.replace(base, speeds=np.ones(3))) is None
+    assert speeds_label(dataclasses.replace(base, speeds=np.array([0.5, 1, 2]))) == "0.5,1,2"
+    exponential = dataclasses.replace(base, speeds=np.ones(3),
+                                      details={"durations": {"kind": "exponential"}})
+    assert speeds_label(exponential) == "exponential"
+
+
+def test_varying_fields_and_config_labels() -> None:
+    a = fake_result("dist-ucrl", 2, 0, 1.0)
+    b = dataclasses.replace(a, details={"latency": 2.0})
+    c = dataclasses.replace(fake_result("mod-ucrl2", 4, 0, 1.0), horizon=200)
+    assert varying_fields([a, a]) == []
+    assert varying_fields([a, b]) == ["latency"]
+    assert varying_fields([a, b, c]) == ["algorithm", "M", "latency", "T"]
+    assert config_label(b, ["latency"]) == "dist-ucrl, M=2, latency 2"
+    assert config_label(c, ["T", "engine"], always=("M",)) == "M=4, reference, T=200"
+
+
+def test_the_table_shows_latency_when_a_row_has_one() -> None:
+    from rich.console import Console
+
+    a = fake_result("dist-ucrl", 2, 0, 1.0)
+    rows = summarize([a, dataclasses.replace(a, details={"latency": 0.5})])
+    console = Console(width=200, record=True)
+    console.print(render_table(rows))
+    lines = console.export_text().splitlines()
+    assert lines[1].split()[:3] == ["algorithm", "M", "latency"]
+    assert [line.split()[2] for line in lines[3:5]] == ["0", "0.5"]

@@ -118,6 +118,7 @@ def test_write_outputs(tmp_path: Path, tiny_results: list[SimulationResult]) -> 
             "regret.pdf",
             "rounds.png",
             "rounds.pdf",
+            "report.md",
         ]
     )
     assert all(p.stat().st_size > 0 for p in written)
