@@ -93,16 +93,15 @@ class AgentCore:
         self.epoch_visits[:] = 0
         self.trigger_time = None
 
-    def advance(self, until: float) -> None:
+    def advance(self, until: float, final: float = 0.0) -> None:
         """Take tentative steps completing by ``until`` (or up to this epoch's trigger).
 
-        A further window of the same epoch means that no cut can come before the end of
-        the previous one, so the steps taken so far become final: the buffer is emptied.
+        Steps completed by ``final`` (no cut of the epoch can come before it: the end of
+        the coordinator's previous window) leave the undo buffer first.
         """
         if self.trigger_time is not None:
             return
-        self.ints[chunk.BUFFERED] = 0
-        self.floats[chunk.BUFFER_START] = self.floats[chunk.TIME]
+        self._finalize(final)
         env = self.env
         while True:
             status = chunk.run_chunk(
@@ -119,6 +118,22 @@ class AgentCore:
                 return
             self.states_buffer = np.concatenate([self.states_buffer, self.states_buffer])
             self.times_buffer = np.concatenate([self.times_buffer, self.times_buffer])
+
+    def _finalize(self, final: float) -> None:
+        floats = self.floats
+        if final >= floats[chunk.TIME]:  # the usual case: every buffered step is final
+            self.ints[chunk.BUFFERED] = 0
+            floats[chunk.BUFFER_START] = floats[chunk.TIME]
+            return
+        buffered = int(self.ints[chunk.BUFFERED])
+        done = int(np.searchsorted(self.times_buffer[:buffered], final, side="right"))
+        if done == 0:
+            return
+        self.floats[chunk.BUFFER_START] = self.times_buffer[done - 1]
+        if done < buffered:  # keep the tail, which a cut may still undo
+            self.states_buffer[: buffered - done] = self.states_buffer[done:buffered]
+            self.times_buffer[: buffered - done] = self.times_buffer[done:buffered]
+        self.ints[chunk.BUFFERED] = buffered - done
 
     def cut(self, until: float) -> bool:
         """Keep the tentative steps completed by ``until``; True if the trigger is kept."""
@@ -188,7 +203,7 @@ class AgentActor(AgentCore):
         while True:
             message = await self.transport.agent_inbox(self.index)
             if isinstance(message, msg.Advance):
-                self.advance(message.until)
+                self.advance(message.until, message.final)
                 if self.clock.realtime:
                     await self.clock.wait_until(message.until)
                 if message.upload:

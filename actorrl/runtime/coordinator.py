@@ -102,8 +102,9 @@ class Coordinator:
         window = max(2.0 * length, 1e-9)
         until = min(T, start + window)
         active = list(self.everyone)
+        final = start  # no cut comes before the end of a window that found no trigger
         while True:
-            await self.transport.broadcast(active, msg.Advance(self.epoch, until))
+            await self.transport.broadcast(active, msg.Advance(self.epoch, until, final=final))
             for progress in await self._gather(active, msg.Progress):
                 if progress.trigger is not None:
                     triggers[progress.agent] = progress.trigger
@@ -112,13 +113,13 @@ class Coordinator:
                 active = [i for i in self.everyone if i not in triggers and until < target]
                 if not active:
                     break
-                until = target
+                final, until = until, target
             elif until >= T:
                 target = T
                 break
             else:
                 window *= 2.0
-                until = min(T, until + window)
+                final, until = until, min(T, until + window)
                 active = list(self.everyone)
         stops = {i: min(triggers.get(i, math.inf), target) for i in self.everyone}
         end = max(stops.values())  # every agent has paused: the sync happens now
@@ -218,8 +219,10 @@ class Coordinator:
         epoch_start = self.transitions.sum(axis=2)
         window = max(2.0 * length, 1e-9)
         until = min(T, start + window)
+        final = start
         while True:
-            await self.transport.broadcast(self.everyone, msg.Advance(self.epoch, until))
+            await self.transport.broadcast(self.everyone,
+                                           msg.Advance(self.epoch, until, final=final))
             reports = sorted(await self._gather(self.everyone, msg.Progress),
                              key=lambda p: p.agent)
             times = np.concatenate([np.asarray(p.times, dtype=np.float64) for p in reports])
@@ -235,7 +238,7 @@ class Coordinator:
                 await self._finish(dict.fromkeys(self.everyone, T))
                 return None
             window *= 2.0
-            until = min(T, until + window)
+            final, until = until, min(T, until + window)
         tau, origin = float(times[order[k]]), int(agents[order[k]])
         self.server_triggers[origin] += 1
         before = float(np.nextafter(tau, -np.inf))  # later agents keep steps before tau only

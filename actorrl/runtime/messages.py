@@ -78,6 +78,7 @@ class Advance(Message, frozen=True):
     epoch: int
     until: float
     upload: bool = False
+    final: float = 0.0  # no cut of this epoch comes before this time: steps by it are kept
 
 
 class Progress(Message, frozen=True):
