@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from actorrl.kernels import chunk
-from actorrl.kernels.step import initial_state
+from actorrl.kernels.step import initial_state, sampling_table
 from actorrl.runtime import messages as msg
 from actorrl.runtime.clock import VirtualClock, WallClock
 from actorrl.runtime.transport.base import Transport
@@ -28,6 +28,14 @@ class Environment:
     bernoulli: bool
     initial_cdf: np.ndarray
     gain: float
+
+    @classmethod
+    def build(cls, transitions, rewards, initial, deterministic_rewards: bool,
+              gain: float) -> Environment:
+        """The tables of an MDP given by its arrays (or nested lists)."""
+        return cls(sampling_table(np.asarray(transitions, dtype=np.float64)),
+                   np.ascontiguousarray(rewards, dtype=np.float64), not deterministic_rewards,
+                   sampling_table(np.asarray(initial, dtype=np.float64)), gain)
 
     @property
     def n_states(self) -> int:

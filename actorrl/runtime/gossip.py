@@ -389,14 +389,12 @@ class GossipDriver:
 def simulate_gossip(mdp, *, agents, horizon, seed, durations, latency, n_checkpoints, gain,
                     max_evi_iterations, topology, broadcast, faults, algorithm="dist-ucrl"):
     """Run gossip mode (arguments validated) and wrap it as a SimulationResult."""
-    from actorrl.kernels.step import sampling_table
     from actorrl.result import SimulationResult, checkpoint_times
     from actorrl.runtime.agent import Environment
     from actorrl.runtime.transport.base import Accounting
 
-    env = Environment(sampling_table(mdp.transitions),
-                      np.ascontiguousarray(mdp.rewards, dtype=np.float64),
-                      not mdp.deterministic_rewards, sampling_table(mdp.initial), gain)
+    env = Environment.build(mdp.transitions, mdp.rewards, mdp.initial,
+                            mdp.deterministic_rewards, gain)
     speeds = durations.speeds_for(agents)
     checkpoints = checkpoint_times(horizon, n_checkpoints)
     parent, children = topology.spanning_tree(0)

@@ -10,7 +10,6 @@ from __future__ import annotations
 import msgspec
 import numpy as np
 
-from actorrl.kernels.step import sampling_table
 from actorrl.result import SimulationResult, checkpoint_times
 from actorrl.runtime import messages as msg
 from actorrl.runtime.agent import AgentActor, Environment
@@ -67,10 +66,8 @@ class RunPlan(msgspec.Struct, frozen=True, kw_only=True):
         return len(self.rewards[0])
 
     def environment(self) -> Environment:
-        return Environment(
-            sampling_table(np.array(self.transitions)), np.array(self.rewards),
-            not self.deterministic_rewards, sampling_table(np.array(self.initial)), self.gain,
-        )
+        return Environment.build(self.transitions, self.rewards, self.initial,
+                                 self.deterministic_rewards, self.gain)
 
     def trigger(self, agent: int) -> tuple[float, float]:
         """``(scale, share)`` of agent ``agent``'s trigger (scale 0: none)."""
