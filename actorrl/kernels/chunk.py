@@ -46,6 +46,7 @@ def run_chunk(
     ints: np.ndarray,
     floats: np.ndarray,
     until: float,
+    final: float,
     states_buffer: np.ndarray,
     times_buffer: np.ndarray,
     transitions: np.ndarray,
@@ -58,7 +59,8 @@ def run_chunk(
 ) -> int:
     """Take tentative steps completing at times ``<= until``; returns the stop reason.
 
-    A step triggers when ``epoch_visits[s, a] * trigger_scale >= max(1, N_k(s, a)) *
+    Buffered steps completed by ``final`` (no cut can come before it) first leave the
+    undo buffer. A step triggers when ``epoch_visits[s, a] * trigger_scale >= max(1, N_k(s, a)) *
     trigger_share`` for the pair it visited (dist-UCRL: scale ``M``, share 1; a scale of
     0 never triggers). ``epoch_visits`` counts the epoch's tentative visits in place.
     """
@@ -69,6 +71,17 @@ def run_chunk(
     kind = ints[KIND]
     k = ints[BUFFERED]
     t = floats[TIME]
+    if final >= t:  # the usual case: every buffered step is final
+        k = 0
+        floats[BUFFER_START] = t
+    else:
+        done = np.searchsorted(times_buffer[:k], final, side="right")
+        if done > 0:  # keep the tail, which a cut may still undo
+            floats[BUFFER_START] = times_buffer[done - 1]
+            for j in range(done, k):
+                states_buffer[j - done] = states_buffer[j]
+                times_buffer[j - done] = times_buffer[j]
+            k -= done
     speed = floats[SPEED]
     sigma = floats[SIGMA]
     c = int(progress[0])
@@ -208,6 +221,34 @@ def take_sparse(transitions: np.ndarray, reward_sums: np.ndarray):
                 j += 1
             reward_sums[s, a] = 0.0
     return rows, pairs, sums, total
+
+
+@nb.njit(cache=True)
+def cut_and_take(
+    cdf: np.ndarray,
+    mean_rewards: np.ndarray,
+    bernoulli: bool,
+    policy: np.ndarray,
+    ints: np.ndarray,
+    floats: np.ndarray,
+    until: float,
+    states_buffer: np.ndarray,
+    times_buffer: np.ndarray,
+    transitions: np.ndarray,
+    reward_sums: np.ndarray,
+    checkpoints: np.ndarray,
+    progress: np.ndarray,
+):
+    """:func:`cut_back` at ``until``, then :func:`take_sparse` (an agent's pause, in one
+    call); returns how many buffered steps were kept and the sparse upload."""
+    buffered = ints[BUFFERED]
+    keep = 0
+    if buffered:
+        keep = cut_back(cdf, mean_rewards, bernoulli, policy, ints, floats, until,
+                        states_buffer, times_buffer, transitions, reward_sums, checkpoints,
+                        progress)
+    rows, pairs, sums, total = take_sparse(transitions, reward_sums)
+    return buffered, keep, rows, pairs, sums, total
 
 
 @nb.njit(cache=True)

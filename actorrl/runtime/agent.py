@@ -98,7 +98,7 @@ class AgentCore:
         self.epoch = epoch
         self.policy = np.asarray(policy, dtype=np.int64)
         self.epoch_start = np.asarray(visits, dtype=np.int64)
-        self.epoch_visits[:] = 0
+        self.epoch_visits.fill(0)
         self.trigger_time = None
 
     def advance(self, until: float, final: float = 0.0) -> None:
@@ -109,13 +109,12 @@ class AgentCore:
         """
         if self.trigger_time is not None:
             return
-        self._finalize(final)
         env = self.env
         while True:
             status = chunk.run_chunk(
                 env.cdf, env.mean_rewards, env.bernoulli, self.policy, self.epoch_start,
                 self.epoch_visits, self.trigger_scale, self.trigger_share, self.ints,
-                self.floats, until, self.states_buffer, self.times_buffer,
+                self.floats, until, final, self.states_buffer, self.times_buffer,
                 self.delta_transitions, self.delta_rewards, env.gain, self.checkpoints,
                 self.progress_log, self.regret, self.pseudo_regret,
             )
@@ -127,25 +126,10 @@ class AgentCore:
             self.states_buffer = np.concatenate([self.states_buffer, self.states_buffer])
             self.times_buffer = np.concatenate([self.times_buffer, self.times_buffer])
 
-    def _finalize(self, final: float) -> None:
-        floats = self.floats
-        if final >= floats[chunk.TIME]:  # the usual case: every buffered step is final
-            self.ints[chunk.BUFFERED] = 0
-            floats[chunk.BUFFER_START] = floats[chunk.TIME]
-            return
-        buffered = int(self.ints[chunk.BUFFERED])
-        done = int(np.searchsorted(self.times_buffer[:buffered], final, side="right"))
-        if done == 0:
-            return
-        self.floats[chunk.BUFFER_START] = self.times_buffer[done - 1]
-        if done < buffered:  # keep the tail, which a cut may still undo
-            self.states_buffer[: buffered - done] = self.states_buffer[done:buffered]
-            self.times_buffer[: buffered - done] = self.times_buffer[done:buffered]
-        self.ints[chunk.BUFFERED] = buffered - done
-
     def cut(self, until: float) -> bool:
         """Keep the tentative steps completed by ``until``; True if the trigger is kept."""
         buffered = int(self.ints[chunk.BUFFERED])
+        keep = 0
         if buffered:
             env = self.env
             keep = chunk.cut_back(
@@ -153,9 +137,22 @@ class AgentCore:
                 until, self.states_buffer, self.times_buffer, self.delta_transitions,
                 self.delta_rewards, self.checkpoints, self.progress_log,
             )
-            self.wasted_steps += buffered - keep
-        else:
-            keep = 0
+        return self._kept(buffered, keep)
+
+    def cut_and_take(self, until: float) -> tuple[bool, msg.Counts]:
+        """:meth:`cut`, then the samples not uploaded yet as a message (they are cleared),
+        in one compiled call."""
+        env = self.env
+        buffered, keep, rows, pairs, sums, steps = chunk.cut_and_take(
+            env.cdf, env.mean_rewards, env.bernoulli, self.policy, self.ints, self.floats,
+            until, self.states_buffer, self.times_buffer, self.delta_transitions,
+            self.delta_rewards, self.checkpoints, self.progress_log,
+        )
+        return self._kept(buffered, keep), msg.Counts(self.epoch, self.index, steps, rows,
+                                                      pairs, sums)
+
+    def _kept(self, buffered: int, keep: int) -> bool:
+        self.wasted_steps += buffered - keep
         kept_trigger = self.trigger_time is not None and keep == buffered
         if not kept_trigger:
             self.trigger_time = None
@@ -175,11 +172,6 @@ class AgentCore:
         """The request of this epoch's kept trigger (counted as sent)."""
         self.triggers += 1
         return msg.SyncRequest(self.epoch, self.index, float(self.trigger_time))
-
-    def take_counts(self) -> msg.Counts:
-        """The samples not uploaded yet, as a message; they are then cleared."""
-        rows, pairs, sums, steps = chunk.take_sparse(self.delta_transitions, self.delta_rewards)
-        return msg.Counts(self.epoch, self.index, steps, rows, pairs, sums)
 
     def finish(self) -> msg.Report:
         """Record the remaining checkpoints (end of the run) and report."""
@@ -207,34 +199,37 @@ class AgentActor(AgentCore):
 
     async def run(self) -> None:
         """Serve messages until :class:`~actorrl.runtime.messages.Finish`."""
+        receive = self.transport.agent_receiver(self.index)
         send = self.transport.to_coordinator
+        realtime = self.clock.realtime
         while True:
-            message = await self.transport.agent_inbox(self.index)
-            if isinstance(message, msg.Advance):
+            message = await receive()
+            kind = type(message)
+            if kind is msg.Advance:
                 self.advance(message.until, message.final)
-                if self.clock.realtime:
+                if realtime:
                     await self.clock.wait_until(message.until)
                 if message.upload:
-                    self.cut(message.until)
-                    await send(self.take_counts())
+                    await send(self.cut_and_take(message.until)[1])
                 else:
                     await send(self.progress())
-            elif isinstance(message, msg.Pause):
+            elif kind is msg.Pause:
                 if message.epoch != self.answered[0]:
-                    answer = [self.sync_request()] if self.cut(message.until) else []
-                    self.answered = (message.epoch, [*answer, self.take_counts()])
+                    kept, counts = self.cut_and_take(message.until)
+                    self.answered = (message.epoch,
+                                     [self.sync_request(), counts] if kept else [counts])
                 for reply in self.answered[1]:  # a pause sent again (reconnection): same answer
                     await send(reply)
-            elif isinstance(message, msg.Policy):
+            elif kind is msg.Policy:
                 if message.epoch > self.epoch or not self.policies_seen:
                     self.policies_seen = True  # a re-sent policy (reconnection) is ignored
                     self.begin_epoch(message.epoch, message.policy, message.visits,
                                      message.agents)
-            elif isinstance(message, msg.Finish):
+            elif kind is msg.Finish:
                 # A request sent before the horizon counts even if no sync can follow it.
                 if self.cut(message.until) and self.trigger_time < message.horizon:
                     await send(self.sync_request())
                 await send(self.finish())
                 return
             else:
-                raise TypeError(f"agent {self.index} cannot handle {type(message).__name__}")
+                raise TypeError(f"agent {self.index} cannot handle {kind.__name__}")

@@ -176,19 +176,20 @@ class Coordinator:
         With an ``agent_timeout`` (wall-clock seconds), agents silent for that long are
         declared lost: they leave the fleet and the run goes on without them.
         """
-        waiting = set(agents) & set(self.everyone)
+        waiting = set(agents).intersection(self.everyone)
         got: list[msg.Message] = []
+        receive = self.transport.coordinator_receiver()
+        timeout = self.agent_timeout
         while waiting:
             try:
-                if self.agent_timeout is None:
-                    message = await self.transport.coordinator_inbox()
+                if timeout is None:
+                    message = await receive()
                 else:
-                    message = await asyncio.wait_for(self.transport.coordinator_inbox(),
-                                                     self.agent_timeout)
+                    message = await asyncio.wait_for(receive(), timeout)
             except TimeoutError:
                 self._lose(waiting)
                 break
-            if isinstance(message, kind) and message.agent in waiting:
+            if type(message) is kind and message.agent in waiting:
                 waiting.discard(message.agent)
                 got.append(message)
             else:

@@ -152,11 +152,11 @@ class Peer(AgentCore):
 
     def _pause(self, now: float) -> None:
         self.stop = now
-        if self.cut(now):  # its own trigger is kept: it requested the sync
+        kept, own = self.cut_and_take(now)
+        if kept:  # its own trigger is kept: it requested the sync
             request = self.sync_request()
             self.seen.add(_identity(request))
             self._forward(request)
-        own = self.take_counts()
         if self.tree:
             self.own = own
             self._convergecast()

@@ -9,6 +9,8 @@ from __future__ import annotations
 
 from abc import ABC, abstractmethod
 from collections import Counter
+from collections.abc import Awaitable, Callable
+from functools import partial
 
 from actorrl.runtime.messages import Message, encode
 
@@ -80,3 +82,13 @@ class Transport(ABC):
     @abstractmethod
     async def agent_inbox(self, agent: int) -> Message:
         """The next message for ``agent``."""
+
+    def coordinator_receiver(self) -> Callable[[], Awaitable[Message]]:
+        """A callable awaiting the coordinator's next message (:meth:`coordinator_inbox`;
+        a transport may hand out something faster)."""
+        return self.coordinator_inbox
+
+    def agent_receiver(self, agent: int) -> Callable[[], Awaitable[Message]]:
+        """A callable awaiting ``agent``'s next message (:meth:`agent_inbox` bound to it;
+        a transport may hand out something faster)."""
+        return partial(self.agent_inbox, agent)

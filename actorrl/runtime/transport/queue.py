@@ -3,6 +3,8 @@ with the byte size of their wire encoding)."""
 
 from __future__ import annotations
 
+from collections.abc import Awaitable, Callable
+
 from actorrl.runtime.messages import Message
 from actorrl.runtime.transport.base import Transport
 from actorrl.runtime.transport.mailbox import Mailbox
@@ -34,3 +36,9 @@ class QueueTransport(Transport):
 
     async def agent_inbox(self, agent: int) -> Message:
         return await self._agents[agent].get()
+
+    def coordinator_receiver(self) -> Callable[[], Awaitable[Message]]:
+        return self._coordinator.get
+
+    def agent_receiver(self, agent: int) -> Callable[[], Awaitable[Message]]:
+        return self._agents[agent].get
