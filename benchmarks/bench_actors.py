@@ -4,7 +4,8 @@
 
 Prints agent-steps/s of both engines on RiverSwim-6 with equal speeds (and their
 ratio), the cost of a heterogeneous fleet (lognormal durations, sigma 0.5) relative to
-the equal-speed actor run, and the fraction of wasted (cut-back) steps.
+the equal-speed actor run and to constant speeds that differ by 1e-6 (steps never tie,
+as with random durations), and the fraction of wasted (cut-back) steps.
 """
 
 from __future__ import annotations
@@ -43,6 +44,11 @@ def main() -> None:
         "actors, lognormal 0.5": lambda: actorrl.simulate(
             mdp, engine="actors", speeds=actorrl.durations.lognormal(0.5), **common
         ),
+        # constant speeds that differ by 1e-6: no two agents' steps ever coincide, as with
+        # random durations, but nothing is random
+        "actors, speeds 1+1e-6 i": lambda: actorrl.simulate(
+            mdp, engine="actors", speeds=[1 + 1e-6 * i for i in range(args.agents)], **common
+        ),
     }
     print(f"RiverSwim-6, dist-UCRL, M = {args.agents}, T = {args.horizon:g}, "
           f"best of {args.repeat}")
@@ -59,6 +65,8 @@ def main() -> None:
           "(target >= 0.5)")
     print(f"heterogeneous / equal-speed actor time: "
           f"{figures['actors, lognormal 0.5'] / figures['actors']:.2f}x (target <= 1.5)")
+    print(f"heterogeneous / untied constant speeds: "
+          f"{figures['actors, lognormal 0.5'] / figures['actors, speeds 1+1e-6 i']:.2f}x")
 
 
 if __name__ == "__main__":

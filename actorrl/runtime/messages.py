@@ -144,9 +144,11 @@ def decode(data: bytes) -> Message:
 
 def add_counts(message: Counts, transitions: np.ndarray, reward_sums: np.ndarray) -> None:
     """Add a :class:`Counts` message's samples to dense arrays in place."""
-    rows = np.asarray(message.transitions, dtype=np.int64).reshape(-1, 4)
-    pairs = np.asarray(message.pairs, dtype=np.int64).reshape(-1, 2)
-    sums = np.asarray(message.reward_sums, dtype=np.float64)
+    rows, pairs, sums = message.transitions, message.pairs, message.reward_sums
+    if type(rows) is not np.ndarray:  # decoded from the wire: lists
+        rows = np.asarray(rows, dtype=np.int64).reshape(-1, 4)
+        pairs = np.asarray(pairs, dtype=np.int64).reshape(-1, 2)
+        sums = np.asarray(sums, dtype=np.float64)
     _add_sparse(rows, pairs, sums, transitions, reward_sums)
 
 
