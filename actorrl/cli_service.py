@@ -167,7 +167,7 @@ def peer(
     seed: Annotated[int | None, typer.Option(help="Seed (one of the scenario's).")] = None,
 ) -> None:
     """Run a gossip peer process: dist-UCRL with no server, over HTTP between peers."""
-    from actorrl.service.peer import run_peer
+    from actorrl.service.peer import PeerError, run_peer
     from actorrl.simulate import plan_run
 
     secret = token or os.environ.get(TOKEN_ENV)
@@ -195,10 +195,17 @@ def peer(
         fail(f"--id must be in 0..{plan.agents - 1}, got {peer_id}")
     if peer_id in neighbors or any(not 0 <= i < plan.agents for i in neighbors):
         fail(f"--peers must name other peers in 0..{plan.agents - 1}")
+    if plan.agents > 1 and not neighbors:
+        fail(f"--peers names no neighbour: a peer of a fleet of {plan.agents} needs at "
+             "least one")
     if plan.algorithm not in ("dist-ucrl", "ucrl2") or plan.speed_aware or plan.latency:
         fail("peers run dist-UCRL with the paper's trigger and no simulated latency")
-    summary = asyncio.run(run_peer(plan, peer_id, (host, port), neighbors, secret,
-                                   seconds_per_step))
+    try:
+        summary = asyncio.run(run_peer(plan, peer_id, (host, port), neighbors, secret,
+                                       seconds_per_step))
+    except PeerError as exc:
+        typer.echo(f"error: {exc}", err=True)
+        raise typer.Exit(1) from None
     typer.echo(f"peer {summary['peer']}: {summary['rounds']} sync rounds, "
                f"{summary['steps']} steps, regret {summary['regret']:.1f}, "
                f"digest {summary['digest'][:16]}")

@@ -459,3 +459,19 @@ def test_console_script_error_is_one_line(tmp_path: Path) -> None:
     assert proc.returncode == 2
     assert proc.stderr.count("\n") == 1 and proc.stderr.startswith("error: ")
     assert proc.stdout == ""
+
+
+@pytest.mark.parametrize(("peers", "message"), [
+    ("", "names no neighbour"),
+    ("0=127.0.0.1:9001", "must name other peers"),
+    ("5=127.0.0.1:9001", "must name other peers"),
+    ("1=nowhere", "wants HOST:PORT"),
+])
+def test_peer_argument_errors_exit_2(tmp_path: Path, peers: str, message: str) -> None:
+    path = tmp_path / "peers.toml"
+    path.write_text(TINY.replace('["dist-ucrl", "mod-ucrl2"]', '["dist-ucrl"]')
+                    .replace("[1, 2]", "[3]"))
+    result = runner.invoke(app, ["peer", "-s", str(path), "--id", "0", "--listen",
+                                 "127.0.0.1:9000", "--peers", peers, "--token", "t"])
+    assert result.exit_code == 2, result.output
+    assert message in result.output

@@ -82,45 +82,54 @@ class Invalid(ValueError):
 
 def check_message(message: msg.Message, plan: RunPlan, epoch: int) -> None:
     """Semantic checks of an agent's message against the run (raise :class:`Invalid`)."""
-    n_states, n_actions = plan.n_states, plan.n_actions
     if hasattr(message, "epoch") and message.epoch > epoch:  # a past epoch: a late retry
         raise Invalid(409, f"message is for epoch {message.epoch}, the current epoch is "
                            f"{epoch}: fetch the events and answer the latest")
     if isinstance(message, msg.Counts):
-        if message.steps < 0:
-            raise Invalid(422, f"steps must be >= 0, got {message.steps}")
-        total = 0
-        for k, (s, a, s2, count) in enumerate(message.transitions):
-            if not (0 <= s < n_states and 0 <= a < n_actions and 0 <= s2 < n_states):
-                raise Invalid(422, f"transitions[{k}] = {[s, a, s2, count]} is outside "
-                                   f"S = {n_states}, A = {n_actions}")
-            if count < 1:
-                raise Invalid(422, f"transitions[{k}] has count {count}: counts are >= 1")
-            total += count
-        if total != message.steps:
-            raise Invalid(422, f"steps = {message.steps} but the transitions count {total}")
-        if len(message.pairs) != len(message.reward_sums):
-            raise Invalid(422, f"{len(message.pairs)} pairs but {len(message.reward_sums)} "
-                               "reward sums: give one sum per pair")
-        visits: dict[tuple[int, int], int] = {}
-        for s, a, _, count in message.transitions:
-            visits[(s, a)] = visits.get((s, a), 0) + count
-        for k, ((s, a), r) in enumerate(zip(message.pairs, message.reward_sums, strict=True)):
-            if (s, a) not in visits:
-                raise Invalid(422, f"pairs[{k}] = {[s, a]} has no transition in this upload")
-            if not (math.isfinite(r) and 0.0 <= r <= visits[(s, a)]):
-                raise Invalid(422, f"reward_sums[{k}] = {r} is not in [0, {visits[(s, a)]}] "
-                                   "(rewards lie in [0, 1])")
+        check_counts(message, plan.n_states, plan.n_actions)
     elif isinstance(message, msg.SyncRequest | msg.Progress):
         trigger = message.trigger if isinstance(message, msg.Progress) else None
         for value in (message.time, trigger):
-            if value is not None and not (math.isfinite(value) and 0 <= value <= plan.horizon):
-                raise Invalid(422, f"time {value} is outside [0, horizon = {plan.horizon}]")
+            check_time(value, plan.horizon)
     elif isinstance(message, msg.Report) and (
             len(message.regret) != len(plan.checkpoints)
             or len(message.pseudo_regret) != len(plan.checkpoints)):
         raise Invalid(422, f"a report needs {len(plan.checkpoints)} regret values, one "
                            "per checkpoint")
+
+
+def check_time(value: float | None, horizon: float) -> None:
+    """A simulated time of a message must lie in ``[0, horizon]`` (raise :class:`Invalid`)."""
+    if value is not None and not (math.isfinite(value) and 0 <= value <= horizon):
+        raise Invalid(422, f"time {value} is outside [0, horizon = {horizon}]")
+
+
+def check_counts(message: msg.Counts, n_states: int, n_actions: int) -> None:
+    """An upload's samples must be consistent and inside the MDP (raise :class:`Invalid`)."""
+    if message.steps < 0:
+        raise Invalid(422, f"steps must be >= 0, got {message.steps}")
+    total = 0
+    for k, (s, a, s2, count) in enumerate(message.transitions):
+        if not (0 <= s < n_states and 0 <= a < n_actions and 0 <= s2 < n_states):
+            raise Invalid(422, f"transitions[{k}] = {[s, a, s2, count]} is outside "
+                               f"S = {n_states}, A = {n_actions}")
+        if count < 1:
+            raise Invalid(422, f"transitions[{k}] has count {count}: counts are >= 1")
+        total += count
+    if total != message.steps:
+        raise Invalid(422, f"steps = {message.steps} but the transitions count {total}")
+    if len(message.pairs) != len(message.reward_sums):
+        raise Invalid(422, f"{len(message.pairs)} pairs but {len(message.reward_sums)} "
+                           "reward sums: give one sum per pair")
+    visits: dict[tuple[int, int], int] = {}
+    for s, a, _, count in message.transitions:
+        visits[(s, a)] = visits.get((s, a), 0) + count
+    for k, ((s, a), r) in enumerate(zip(message.pairs, message.reward_sums, strict=True)):
+        if (s, a) not in visits:
+            raise Invalid(422, f"pairs[{k}] = {[s, a]} has no transition in this upload")
+        if not (math.isfinite(r) and 0.0 <= r <= visits[(s, a)]):
+            raise Invalid(422, f"reward_sums[{k}] = {r} is not in [0, {visits[(s, a)]}] "
+                               "(rewards lie in [0, 1])")
 
 
 def openapi() -> dict:

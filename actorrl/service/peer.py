@@ -16,12 +16,14 @@ import hmac
 
 import aiohttp
 import msgspec
+import numpy as np
 from aiohttp import web
 
 from actorrl.runtime import messages as msg
 from actorrl.runtime.clock import WallClock
 from actorrl.runtime.gossip import FLOOD, Aggregate, Peer, _digest
 from actorrl.runtime.plan import RunPlan
+from actorrl.service.api import Invalid, check_counts, check_time
 
 
 class Done(msg.Message, frozen=True):
@@ -36,44 +38,91 @@ class GossipPost(msgspec.Struct, frozen=True):
     message: msg.SyncRequest | msg.Counts | Aggregate | Done
 
 
-async def run_peer(plan: RunPlan, index: int, listen: tuple[str, int],
-                   neighbors: dict[int, str], token: str, seconds_per_unit: float,
-                   tick: float = 0.002) -> dict:
-    """Serve as peer ``index`` until the whole fleet is done; returns a summary."""
-    env = plan.environment()
-    scale, share = plan.trigger(index)
-    peer = Peer(index, env, plan.seed, plan.duration_kind, plan.speeds[index], plan.sigma,
-                scale, share, __import__("numpy").array(plan.checkpoints),
-                neighbors=tuple(sorted(neighbors)), parent=-1, children=[],
-                agents=plan.agents, broadcast=FLOOD,
-                max_evi_iterations=plan.max_evi_iterations)
-    inbox: asyncio.Queue[tuple[int, msg.Message]] = asyncio.Queue()
+class PeerError(RuntimeError):
+    """A neighbour refused this peer's messages or could not be reached."""
 
-    async def receive(request: web.Request) -> web.Response:
+
+def check_gossip(message: msg.Message, plan: RunPlan) -> None:
+    """Semantic checks of a flooded message against the run (raise :class:`Invalid`)."""
+    if isinstance(message, Aggregate):
+        raise Invalid(422, "HTTP peers flood: spanning-tree aggregates are not accepted")
+    if not 0 <= message.agent < plan.agents:
+        raise Invalid(422, f"agent {message.agent} is outside 0..{plan.agents - 1}")
+    if isinstance(message, msg.SyncRequest | msg.Counts) and message.epoch < 0:
+        raise Invalid(422, f"epoch must be >= 0, got {message.epoch}")
+    if isinstance(message, msg.SyncRequest):
+        check_time(message.time, plan.horizon)
+    elif isinstance(message, msg.Counts):
+        check_counts(message, plan.n_states, plan.n_actions)
+
+
+def _error(status: int, text: str) -> web.Response:
+    return web.json_response({"error": text, "status": status}, status=status)
+
+
+def peer_app(peer: Peer, plan: RunPlan, neighbors: dict[int, str], token: str,
+             inbox: asyncio.Queue) -> web.Application:
+    """The peer's HTTP face: ``POST /v1/gossip`` from its neighbours (queued on ``inbox``
+    once checked) and ``GET /v1/status``; both need the fleet's bearer token."""
+
+    def refusal(request: web.Request) -> web.Response | None:
         header = request.headers.get("Authorization", "")
         if not header.startswith("Bearer "):
-            return web.json_response({"error": "missing bearer token", "status": 401},
-                                     status=401)
+            return _error(401, "missing bearer token")
         if not hmac.compare_digest(header[7:].encode(), token.encode()):
-            return web.json_response({"error": "wrong bearer token", "status": 403},
-                                     status=403)
+            return _error(403, "wrong bearer token")
+        return None
+
+    async def receive(request: web.Request) -> web.Response:
+        if (refused := refusal(request)) is not None:
+            return refused
         try:
             post = msgspec.json.decode(await request.read(), type=GossipPost)
+        except msgspec.ValidationError as exc:
+            return _error(422, f"invalid gossip message: {exc}")
         except msgspec.DecodeError as exc:
-            return web.json_response({"error": f"invalid gossip message: {exc}",
-                                      "status": 422}, status=422)
+            return _error(400, f"malformed JSON: {exc}")
         if post.sender not in neighbors:
-            return web.json_response({"error": f"peer {post.sender} is not a neighbour",
-                                      "status": 409}, status=409)
+            return _error(409, f"peer {post.sender} is not a neighbour of peer {peer.index}: "
+                               "give both peers each other in --peers")
+        try:
+            check_gossip(post.message, plan)
+        except Invalid as exc:
+            return _error(exc.status, str(exc))
         inbox.put_nowait((post.sender, post.message))
         return web.json_response({"ok": True})
 
     async def status(request: web.Request) -> web.Response:
-        return web.json_response({"peer": index, "epoch": peer.epoch,
+        if (refused := refusal(request)) is not None:
+            return refused
+        return web.json_response({"peer": peer.index, "epoch": peer.epoch,
                                   "rounds": len(peer.policies), "digest": _digest(peer)})
 
     app = web.Application(client_max_size=1 << 20)
     app.add_routes([web.post("/v1/gossip", receive), web.get("/v1/status", status)])
+    return app
+
+
+def make_peer(plan: RunPlan, index: int, neighbors: dict[int, str]) -> Peer:
+    """Peer ``index`` of the run, flooding to ``neighbors``."""
+    scale, share = plan.trigger(index)
+    return Peer(index, plan.environment(), plan.seed, plan.duration_kind, plan.speeds[index],
+                plan.sigma, scale, share, np.array(plan.checkpoints),
+                neighbors=tuple(sorted(neighbors)), parent=-1, children=[],
+                agents=plan.agents, broadcast=FLOOD,
+                max_evi_iterations=plan.max_evi_iterations)
+
+
+async def run_peer(plan: RunPlan, index: int, listen: tuple[str, int],
+                   neighbors: dict[int, str], token: str, seconds_per_unit: float,
+                   tick: float = 0.002) -> dict:
+    """Serve as peer ``index`` until the whole fleet is done; returns a summary.
+
+    Raises :class:`PeerError` when a neighbour refuses its messages or stays unreachable.
+    """
+    peer = make_peer(plan, index, neighbors)
+    inbox: asyncio.Queue[tuple[int, msg.Message]] = asyncio.Queue()
+    app = peer_app(peer, plan, neighbors, token, inbox)
     runner = web.AppRunner(app, access_log=None)
     await runner.setup()
     await web.TCPSite(runner, *listen).start()
@@ -87,16 +136,25 @@ async def run_peer(plan: RunPlan, index: int, listen: tuple[str, int],
                 async with session.post(f"{neighbors[dst]}/v1/gossip", data=body) as reply:
                     if reply.status == 200:
                         return
-                    raise RuntimeError(f"peer {dst} refused: {await reply.text()}")
+                    raise PeerError(f"peer {dst} at {neighbors[dst]} refused a message: "
+                                    f"{await reply.text()}")
             except (aiohttp.ClientConnectionError, OSError):
                 await asyncio.sleep(min(1.0, 0.01 * 2**attempt))
-        raise RuntimeError(f"peer {dst} at {neighbors[dst]} is unreachable")
+        raise PeerError(f"peer {dst} at {neighbors[dst]} is unreachable: is it running, "
+                        "and is its address in --peers right?")
+
+    failures: list[BaseException] = []
+
+    def sent(task: asyncio.Task) -> None:
+        sends.discard(task)
+        if not task.cancelled() and task.exception() is not None:
+            failures.append(task.exception())
 
     def flush() -> None:
         for dst, message in peer.outbox:
             task = asyncio.ensure_future(post(dst, message))
             sends.add(task)
-            task.add_done_callback(sends.discard)
+            task.add_done_callback(sent)
         peer.outbox.clear()
 
     done: set[int] = set()
@@ -107,6 +165,8 @@ async def run_peer(plan: RunPlan, index: int, listen: tuple[str, int],
     finished_steps = False
     try:
         while True:
+            if failures:
+                raise failures[0]
             now = min(plan.horizon, clock.now)
             if peer.stop is None and not finished_steps:
                 peer.advance(now)
@@ -140,6 +200,8 @@ async def run_peer(plan: RunPlan, index: int, listen: tuple[str, int],
         await asyncio.gather(*sends)
         report = peer.finish()
     finally:
+        for task in sends:
+            task.cancel()
         await session.close()
         await runner.cleanup()
     return {"peer": index, "rounds": len(peer.policies), "steps": report.steps,

@@ -17,6 +17,7 @@ import contextlib
 import hmac
 import json
 import time
+from collections import Counter
 from pathlib import Path
 
 import msgspec
@@ -24,6 +25,7 @@ from aiohttp import WSMsgType, web
 
 from actorrl.runtime import messages as msg
 from actorrl.runtime.plan import RunPlan
+from actorrl.runtime.transport.base import Accounting
 from actorrl.runtime.transport.http import Envelope, HttpServerTransport
 from actorrl.service import api
 from actorrl.service.store import StateStore
@@ -196,14 +198,18 @@ class CoordinatorService:
             self.done.set()
 
     def _accounting(self):
-        accounting = self.transport.accounting
-        for kind, n in self.agent_accounting["messages"].items():
-            accounting.messages[kind] += n
-        for kind, n in self.agent_accounting["bytes"].items():
-            accounting.bytes[kind] += n
-        for kind, n in self.agent_accounting["control"].items():
-            accounting.control_messages[kind] += n
+        """The run's accounting: the coordinator's sends plus the agents' posts."""
+        accounting = Accounting(self.transport.accounting.protocol)
+        accounting.messages, accounting.bytes, accounting.control_messages = self._totals()
         return accounting
+
+    def _totals(self) -> tuple[Counter, Counter, Counter]:
+        """Messages, bytes and control messages by kind, the agents' posts included."""
+        accounting = self.transport.accounting
+        return tuple(Counter(mine) + Counter(self.agent_accounting[theirs])
+                     for mine, theirs in ((accounting.messages, "messages"),
+                                          (accounting.bytes, "bytes"),
+                                          (accounting.control_messages, "control")))
 
     async def websocket(self, request: web.Request) -> web.WebSocketResponse:
         agent, after = self._agent_query(request)
@@ -302,19 +308,13 @@ class CoordinatorService:
 
     async def metrics(self, request: web.Request) -> web.Response:
         c = self.coordinator
-        accounting = self.transport.accounting
         lost = {entry["agent"] for entry in c.log.lost}
         agents = [api.AgentStatus(i, i in self.joined, i in self.connected,
                                   self.last_seen.get(i), i in lost)
                   for i in range(self.plan.agents)]
-        messages = dict(accounting.messages)
-        size = dict(accounting.bytes)
-        for kind, n in self.agent_accounting["messages"].items():
-            messages[kind] = messages.get(kind, 0) + n
-        for kind, n in self.agent_accounting["bytes"].items():
-            size[kind] = size.get(kind, 0) + n
-        return _json(api.Metrics(len(c.log.times), messages, size,
-                                 dict(accounting.control_messages), agents))
+        messages, size, control = self._totals()
+        return _json(api.Metrics(len(c.log.times), dict(messages), dict(size), dict(control),
+                                 agents))
 
     async def openapi(self, request: web.Request) -> web.Response:
         return web.json_response(api.openapi())

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import asyncio
 import json
 
 import jsonschema
@@ -217,3 +218,19 @@ async def test_a_rejected_request_does_not_touch_last_seen(service_client):
     response = await client.post("/v1/counts", json=counts_body(steps=9), headers=AUTH)
     assert response.status == 422
     assert service.last_seen == seen
+
+
+async def test_metrics_count_the_agents_posts_as_the_result_does(service_client):
+    """/v1/metrics counts the agents' uploads and control posts too: at the end of a run it
+    shows exactly the result's messages, bytes and control messages."""
+    from actorrl.service.remote import run_agent
+
+    service, client = service_client
+    url = str(client.make_url("")).rstrip("/")
+    await asyncio.gather(*(run_agent(url, TOKEN, session=client.session) for _ in range(2)))
+    await service.done.wait()
+    metrics = await (await client.get("/v1/metrics", headers=AUTH)).json()
+    result = service.result
+    assert metrics["messages"] == result.messages and metrics["bytes"] == result.bytes
+    assert metrics["control_messages"] == result.control_messages
+    assert metrics["control_messages"]["progress"] > 0 and metrics["messages"]["counts"] > 0
