@@ -129,27 +129,22 @@ class AgentCore:
     def cut(self, until: float) -> bool:
         """Keep the tentative steps completed by ``until``; True if the trigger is kept."""
         buffered = int(self.ints[chunk.BUFFERED])
-        keep = 0
-        if buffered:
-            env = self.env
-            keep = chunk.cut_back(
-                env.cdf, env.mean_rewards, env.bernoulli, self.policy, self.ints, self.floats,
-                until, self.states_buffer, self.times_buffer, self.delta_transitions,
-                self.delta_rewards, self.checkpoints, self.progress_log,
-            )
+        keep = chunk.cut_back(*self._cut_arguments(until)) if buffered else 0
         return self._kept(buffered, keep)
 
     def cut_and_take(self, until: float) -> tuple[bool, msg.Counts]:
         """:meth:`cut`, then the samples not uploaded yet as a message (they are cleared),
         in one compiled call."""
-        env = self.env
         buffered, keep, rows, pairs, sums, steps = chunk.cut_and_take(
-            env.cdf, env.mean_rewards, env.bernoulli, self.policy, self.ints, self.floats,
-            until, self.states_buffer, self.times_buffer, self.delta_transitions,
-            self.delta_rewards, self.checkpoints, self.progress_log,
-        )
+            *self._cut_arguments(until))
         return self._kept(buffered, keep), msg.Counts(self.epoch, self.index, steps, rows,
                                                       pairs, sums)
+
+    def _cut_arguments(self, until: float) -> tuple:
+        env = self.env
+        return (env.cdf, env.mean_rewards, env.bernoulli, self.policy, self.ints, self.floats,
+                until, self.states_buffer, self.times_buffer, self.delta_transitions,
+                self.delta_rewards, self.checkpoints, self.progress_log)
 
     def _kept(self, buffered: int, keep: int) -> bool:
         self.wasted_steps += buffered - keep
