@@ -24,6 +24,7 @@ from actorrl.kernels.step import draw_step, step_duration
 
 STATE, STEP, AGENT, SEED, KIND, BUFFERED = range(6)
 TIME, SPEED, SIGMA, BUFFER_START = range(4)
+N_INTS, N_FLOATS = 6, 4
 
 REACHED = 0
 """No further step completes by the requested time (or the horizon)."""

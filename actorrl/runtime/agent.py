@@ -174,6 +174,31 @@ class AgentCore:
                                  self.regret, self.pseudo_regret)
         return self.report()
 
+    @property
+    def simulated_time(self) -> float:
+        """The completion time of the agent's last step taken."""
+        return float(self.floats[chunk.TIME])
+
+    def checkpoint(self) -> msg.AgentState:
+        """The agent's position after its last upload (no tentative steps pending)."""
+        return msg.AgentState(self.epoch, self.ints.tolist(), self.floats.tolist(),
+                              self.progress_log.tolist(), self.regret.tolist(),
+                              self.pseudo_regret.tolist(), self.triggers, self.wasted_steps)
+
+    def restore(self, state: msg.AgentState) -> None:
+        """Continue from a :meth:`checkpoint` of this agent (taken by another process)."""
+        if len(state.ints) != len(self.ints) or len(state.floats) != len(self.floats) \
+                or len(state.regret) != len(self.regret):
+            raise ValueError("the saved agent state does not fit this run")
+        self.epoch = state.epoch
+        self.ints[:] = state.ints
+        self.floats[:] = state.floats
+        self.progress_log[:] = state.progress
+        self.regret[:] = state.regret
+        self.pseudo_regret[:] = state.pseudo_regret
+        self.triggers = state.triggers
+        self.wasted_steps = state.wasted_steps
+
     def report(self) -> msg.Report:
         return msg.Report(
             self.index, int(self.ints[chunk.STEP]), self.triggers, self.wasted_steps,

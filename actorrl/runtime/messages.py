@@ -119,6 +119,20 @@ class Report(Message, frozen=True):
     pseudo_regret: list[float]
 
 
+class AgentState(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
+    """An agent's position right after an upload of epoch ``epoch``: with the counter-based
+    randomness, enough for a new process to continue its trajectory exactly."""
+
+    epoch: int
+    ints: list[int]
+    floats: list[float]
+    progress: list[float]
+    regret: list[float]
+    pseudo_regret: list[float]
+    triggers: int
+    wasted_steps: int
+
+
 AnyMessage = Policy | SyncRequest | Pause | Counts | Advance | Progress | Finish | Report
 
 def encode_hook(obj: object) -> object:

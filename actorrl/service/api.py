@@ -20,8 +20,13 @@ class JoinRequest(msgspec.Struct, forbid_unknown_fields=True):
 
 
 class JoinResponse(msgspec.Struct):
+    """``key``: send it as ``X-Agent-Key`` with every later request. ``resume``: a
+    replacement's position (the agent's after its last acknowledged upload), else null."""
+
     agent: int
     plan: RunPlan
+    key: str
+    resume: msg.AgentState | None = None
 
 
 class Ack(msgspec.Struct):
@@ -46,6 +51,7 @@ class AgentStatus(msgspec.Struct):
     connected: bool
     last_seen: float | None
     lost: bool
+    replacements: int = 0
 
 
 class Status(msgspec.Struct):

@@ -3,6 +3,8 @@ in-process, pacing its steps on the wall clock."""
 
 from __future__ import annotations
 
+import time
+
 import aiohttp
 import msgspec
 
@@ -18,7 +20,9 @@ async def run_agent(url: str, token: str, *, agent: int | None = None,
     """Join (or rejoin as ``agent``) and serve until the run ends; returns the report.
 
     ``seconds_per_unit`` paces the agent: simulated time ``t`` is reached ``t`` times
-    that many seconds after it joined (0: as fast as the coordinator allows).
+    that many seconds after it joined (0: as fast as the coordinator allows). A process
+    that takes over a silent agent's slot goes on from that agent's last upload, paced
+    from its simulated time then.
     """
     own = session is None
     session = session or aiohttp.ClientSession()
@@ -28,7 +32,7 @@ async def run_agent(url: str, token: str, *, agent: int | None = None,
         joined = await transport.request("POST", "/v1/join",
                                          data=msgspec.json.encode(api.JoinRequest(agent)))
         reply = msgspec.convert(joined, api.JoinResponse)
-        transport.agent = reply.agent
+        transport.identify(reply.agent, reply.key)
 
         async def rejoin() -> None:
             await transport.request("POST", "/v1/join",
@@ -36,8 +40,13 @@ async def run_agent(url: str, token: str, *, agent: int | None = None,
 
         transport.on_reconnect = rejoin
         plan = reply.plan
-        clock = WallClock(seconds_per_unit) if seconds_per_unit > 0 else VirtualClock()
-        actor = plan.agent(reply.agent, plan.environment(), transport, clock)
+        actor = plan.agent(reply.agent, plan.environment(), transport, VirtualClock())
+        if reply.resume is not None:  # a replacement: go on from the agent's last upload
+            actor.restore(reply.resume)
+        if seconds_per_unit > 0:  # the pace starts now, at the agent's simulated time
+            actor.clock = WallClock(seconds_per_unit, start=time.monotonic()
+                                    - actor.simulated_time * seconds_per_unit)
+        transport.checkpoint = actor.checkpoint
         await actor.run()
         await transport.close()
         return actor.report()

@@ -1,6 +1,11 @@
 """The coordinator as an aiohttp service: agents join, receive their events, POST their
 messages; the coordinator actor runs once the fleet is complete.
 
+A join hands the agent a key that its later requests send (``X-Agent-Key``): nobody else
+can speak for it. A join naming the id of an agent whose process went silent takes its
+slot over: the new process gets the agent's position after its last acknowledged upload
+and the events since, and continues the same trajectory.
+
 Every request is authenticated with the run's bearer token (401 without one, 403 for a
 wrong one; tokens are never logged) and validated completely before anything changes:
 malformed JSON 400, unacceptable content 422, conflicts with the run's state 409, bodies
@@ -16,6 +21,8 @@ import asyncio
 import contextlib
 import hmac
 import json
+import math
+import secrets
 import time
 from collections import Counter
 from pathlib import Path
@@ -23,6 +30,7 @@ from pathlib import Path
 import msgspec
 from aiohttp import WSMsgType, web
 
+from actorrl.kernels import chunk
 from actorrl.runtime import messages as msg
 from actorrl.runtime.plan import RunPlan
 from actorrl.runtime.transport.base import Accounting
@@ -31,6 +39,8 @@ from actorrl.service import api
 from actorrl.service.store import StateStore
 
 MAX_BODY = 1 << 20
+AGENT_KEY = "X-Agent-Key"
+HOLD_SECONDS = 2.0  # a slot's holder is live while connected or heard from this recently
 RESTART_SEQ = 1_000_000_000  # event numbers of the n-th restart start at n * RESTART_SEQ
 
 
@@ -38,15 +48,23 @@ class CoordinatorService:
     """One run's coordinator behind the HTTP API."""
 
     def __init__(self, plan: RunPlan, token: str, state: str | Path | None = None,
-                 agent_timeout: float | None = None) -> None:
+                 agent_timeout: float | None = None, hold_seconds: float = HOLD_SECONDS
+                 ) -> None:
         if not token:
             raise ValueError("a bearer token is required: pass --token or let serve make one")
         self.plan = plan
         self.token = token
+        self.hold_seconds = hold_seconds
         self.transport = HttpServerTransport(plan.agents, protocol=not plan.interleaved)
         self.coordinator = plan.coordinator(self.transport, agent_timeout)
         self.store = StateStore(state) if state is not None else None
         self.joined: set[int] = set()
+        self.keys: dict[int, str] = {}  # agent -> the key of the process holding its slot
+        self.retired: dict[str, int] = {}  # keys of processes that were taken over
+        self.positions: dict[int, msg.AgentState] = {}  # after each agent's last upload
+        self.replacements: Counter = Counter()
+        self.polling: Counter = Counter()  # long polls in flight per agent
+        self.once: set[tuple[int, int, str]] = set()  # (agent, epoch, kind) of one-offs
         self.last_seen: dict[int, float] = {}
         self.connected: set[int] = set()
         self.sockets: set[web.WebSocketResponse] = set()
@@ -78,12 +96,14 @@ class CoordinatorService:
         self.restarts = int(store.get("restarts", "-1")) + 1
         store.put("restarts", str(self.restarts))
         self.transport.next_seq = [self.restarts * RESTART_SEQ + 1] * self.plan.agents
+        self.keys = store.members()
+        self.joined = set(self.keys)  # they will rejoin with their keys
+        self.positions = store.positions()
         snapshot = store.snapshot(self.plan.n_states, self.plan.n_actions)
         if snapshot is not None:
             snapshot["uploads"] = store.uploads(snapshot["epoch"])
             snapshot["cut"] = store.cut(snapshot["epoch"])
             self.resume = snapshot
-            self.joined = set(snapshot["log"]["everyone"])  # they will rejoin
 
     def _cut(self, epoch: int, stops: dict[int, float]) -> None:
         self._cut_at = time.perf_counter()
@@ -117,7 +137,7 @@ class CoordinatorService:
             web.get("/v1/openapi.json", self.openapi),
         ])
         app.on_shutdown.append(self._shutdown)
-        if self.resume is not None:
+        if self.resume is not None or len(self.joined) == self.plan.agents:
             app.on_startup.append(self._resume_on_startup)
         return app
 
@@ -166,23 +186,87 @@ class CoordinatorService:
 
     # -- handlers --------------------------------------------------------------------------
     async def join(self, request: web.Request) -> web.Response:
+        """A first join takes a free slot (or the one named); a join sending its key is a
+        reconnection; a join naming a silent agent's id without its key takes it over."""
         body = _decode(await request.read(), api.JoinRequest)
+        given = request.headers.get(AGENT_KEY)
+        resume = None
         if body.agent is None:
-            free = [i for i in range(self.plan.agents) if i not in self.joined]
+            free = [i for i in range(self.plan.agents) if i not in self.keys]
             if not free:
-                raise api.Invalid(409, f"the fleet of {self.plan.agents} agents is full; "
-                                       "rejoin with your agent id")
+                raise api.Invalid(409, f"the fleet of {self.plan.agents} agents is full; to "
+                                       "replace an agent whose process died, join with its "
+                                       "id (actorrl agent --agent ID)")
             agent = free[0]
+            key = self._admit(agent)
         else:
             agent = body.agent
             if not 0 <= agent < self.plan.agents:
                 raise api.Invalid(422, f"agent must be in 0..{self.plan.agents - 1}, got "
                                        f"{agent}")
-        self.joined.add(agent)
+            self._refuse_lost(agent)
+            held = self.keys.get(agent)
+            if held is None:
+                key = self._admit(agent)
+            elif given is not None and hmac.compare_digest(given, held):
+                key = held  # the same process, reconnecting
+            elif given is not None and self.retired.get(given) == agent:
+                raise api.Invalid(409, f"agent {agent} was taken over by a replacement "
+                                       "process: this process must stop")
+            elif self._live(agent):
+                raise api.Invalid(409, f"agent {agent} is held by a live process "
+                                       f"({self._contact(agent)}); a replacement can take "
+                                       f"the slot once it has been silent for "
+                                       f"{self.hold_seconds:g} s")
+            else:
+                key, resume = self._take_over(agent)
         self._seen(agent)
         if len(self.joined) == self.plan.agents and self.task is None:
             self._start()
-        return _json(api.JoinResponse(agent, self.plan))
+        return _json(api.JoinResponse(agent, self.plan, key, resume))
+
+    def _admit(self, agent: int) -> str:
+        """Give agent ``agent``'s slot to a new process (persisted before the answer)."""
+        key = secrets.token_urlsafe(18)
+        if self.store is not None:
+            self.store.save_member(agent, key)
+        self.keys[agent] = key
+        self.joined.add(agent)
+        return key
+
+    def _take_over(self, agent: int) -> tuple[str, msg.AgentState | None]:
+        """A replacement for a silent agent: its position and the events since."""
+        self.retired[self.keys[agent]] = agent
+        key = self._admit(agent)
+        self.replacements[agent] += 1
+        resent = self.transport.replace(agent)
+        control = self.transport.accounting.control_messages
+        control["replay"] = control.get("replay", 0) + resent
+        return key, self.positions.get(agent)
+
+    def _live(self, agent: int) -> bool:
+        seen = self.last_seen.get(agent)
+        return (agent in self.connected or self.polling[agent] > 0
+                or (seen is not None and time.time() - seen < self.hold_seconds))
+
+    def _contact(self, agent: int) -> str:
+        if agent in self.connected or self.polling[agent]:
+            return "connected"
+        return f"last contact {time.time() - self.last_seen.get(agent, 0.0):.1f} s ago"
+
+    def _check_key(self, request: web.Request, agent: int) -> None:
+        """Only the process holding agent ``agent``'s slot may speak for it."""
+        given = request.headers.get(AGENT_KEY)
+        if given is None:
+            raise api.Invalid(401, f"missing agent key: send the key your join returned as "
+                                   f"'{AGENT_KEY}: KEY'")
+        if agent not in self.keys:
+            raise api.Invalid(409, f"agent {agent} has not joined: POST /v1/join first")
+        if not hmac.compare_digest(given, self.keys[agent]):
+            if self.retired.get(given) == agent:
+                raise api.Invalid(409, f"agent {agent} was taken over by a replacement "
+                                       "process: this process must stop")
+            raise api.Invalid(403, f"wrong agent key for agent {agent}")
 
     def _start(self) -> None:
         self.task = asyncio.get_running_loop().create_task(self._run())
@@ -249,7 +333,11 @@ class CoordinatorService:
             raise api.Invalid(422, "timeout must be a number of seconds") from None
         if not 0 <= timeout <= 60:
             raise api.Invalid(422, f"timeout must be in [0, 60] seconds, got {timeout}")
-        await self.transport.wait_for_events(agent, after, timeout)
+        self.polling[agent] += 1
+        try:
+            await self.transport.wait_for_events(agent, after, timeout)
+        finally:
+            self.polling[agent] -= 1
         self._seen(agent)
         events = [{"seq": seq, "message": json.loads(data)}
                   for seq, data in self.transport.events_after(agent, after)]
@@ -266,8 +354,9 @@ class CoordinatorService:
             raise api.Invalid(422, f"/v1/{endpoint} takes a {expected.__name__} message, "
                                    f"not {type(message).__name__}")
         agent = envelope.agent
-        if agent not in self.joined:
-            raise api.Invalid(409, f"agent {agent} has not joined: POST /v1/join first")
+        if not 0 <= agent < self.plan.agents:
+            raise api.Invalid(422, f"agent must be in 0..{self.plan.agents - 1}, got {agent}")
+        self._check_key(request, agent)
         self._refuse_lost(agent)
         if getattr(message, "agent", agent) != agent:
             raise api.Invalid(422, f"the envelope says agent {agent} but the message says "
@@ -280,14 +369,25 @@ class CoordinatorService:
         if getattr(message, "epoch", self.coordinator.epoch) < self.coordinator.epoch:
             # a late retry of an epoch that is over: received before, or moot
             return _json(api.Ack(True, duplicate=True))
-        if isinstance(message, msg.Counts):
-            upload = (agent, message.epoch)
-            duplicate = upload in self.uploads or (
-                self.store is not None and not self.store.save_upload(message))
-            self.uploads.add(upload)
-            if duplicate:  # one upload per (agent, epoch), whatever event it answers
+        if isinstance(message, msg.SyncRequest | msg.Report):
+            once = (agent, getattr(message, "epoch", -1), message.KIND)
+            if once in self.once:  # one request per (agent, epoch), one report per agent
                 self.replies.add(key)
                 return _json(api.Ack(True, duplicate=True))
+            self.once.add(once)
+        if isinstance(message, msg.Counts):
+            upload = (agent, message.epoch)
+            if upload in self.uploads or (
+                    self.store is not None and self.store.has_upload(agent, message.epoch)):
+                self.uploads.add(upload)  # one upload per (agent, epoch), whatever it answers
+                self.replies.add(key)
+                return _json(api.Ack(True, duplicate=True))
+            position = self._position(message, envelope.state)
+            if self.store is not None:
+                self.store.save_upload(message, position)
+            self.uploads.add(upload)
+            self.positions[agent] = position
+            self.transport.uploaded(agent)
         self.replies.add(key)
         self._count(message, len(raw))
         self.transport.inbox.put(message)
@@ -309,8 +409,9 @@ class CoordinatorService:
     async def metrics(self, request: web.Request) -> web.Response:
         c = self.coordinator
         lost = {entry["agent"] for entry in c.log.lost}
-        agents = [api.AgentStatus(i, i in self.joined, i in self.connected,
-                                  self.last_seen.get(i), i in lost)
+        agents = [api.AgentStatus(i, i in self.joined,
+                                  i in self.connected or self.polling[i] > 0,
+                                  self.last_seen.get(i), i in lost, self.replacements[i])
                   for i in range(self.plan.agents)]
         messages, size, control = self._totals()
         return _json(api.Metrics(len(c.log.times), dict(messages), dict(size), dict(control),
@@ -320,6 +421,28 @@ class CoordinatorService:
         return web.json_response(api.openapi())
 
     # -- helpers ---------------------------------------------------------------------------
+    def _position(self, counts: msg.Counts, state: msg.AgentState | None) -> msg.AgentState:
+        """Check an upload's position against what the service knows (raise 422)."""
+        if state is None:
+            raise api.Invalid(422, "an upload's envelope needs the agent's state after it "
+                                   "(field 'state'): a replacement process resumes from it")
+        before = self.positions.get(counts.agent)
+        steps = (before.ints[chunk.STEP] if before is not None else 0) + counts.steps
+        n = len(self.plan.checkpoints)
+        if (state.epoch != counts.epoch or len(state.ints) != chunk.N_INTS
+                or len(state.floats) != chunk.N_FLOATS or len(state.progress) != 4
+                or len(state.regret) != n or len(state.pseudo_regret) != n
+                or state.ints[chunk.STEP] != steps
+                or state.ints[chunk.AGENT] != counts.agent
+                or state.ints[chunk.SEED] != self.plan.seed
+                or not 0 <= state.ints[chunk.STATE] < self.plan.n_states
+                or state.triggers < 0 or state.wasted_steps < 0
+                or not all(map(math.isfinite, [*state.floats, *state.progress]))):
+            raise api.Invalid(422, f"the upload's agent state does not follow from agent "
+                                   f"{counts.agent}'s uploads (epoch {counts.epoch}, "
+                                   f"{steps} steps in all)")
+        return state
+
     def _agent_query(self, request: web.Request) -> tuple[int, int]:
         try:
             agent = int(request.query["agent"])
@@ -330,8 +453,7 @@ class CoordinatorService:
         if not 0 <= agent < self.plan.agents or after < 0:
             raise api.Invalid(422, f"agent must be in 0..{self.plan.agents - 1} and after "
                                    ">= 0")
-        if agent not in self.joined:
-            raise api.Invalid(409, f"agent {agent} has not joined: POST /v1/join first")
+        self._check_key(request, agent)
         self._refuse_lost(agent)
         return agent, after
 

@@ -1,8 +1,10 @@
-"""The coordinator's durable state in SQLite: a snapshot at every sync, each acknowledged
-upload before its acknowledgement, and each epoch's cut once decided.
+"""The coordinator's durable state in SQLite: the fleet's members from their first join, a
+snapshot at every sync, each acknowledged upload (with the agent's position after it)
+before its acknowledgement, and each epoch's cut once decided.
 
 A coordinator killed at any moment and restarted on the same file resumes from the last
-snapshot with every acknowledged upload: no acknowledged sample is lost.
+snapshot with every acknowledged upload: no acknowledged sample is lost, every member
+keeps its slot, and a lost agent's replacement starts from its last acknowledged upload.
 """
 
 from __future__ import annotations
@@ -11,6 +13,7 @@ import json
 import sqlite3
 from pathlib import Path
 
+import msgspec
 import numpy as np
 
 from actorrl.runtime import messages as msg
@@ -35,6 +38,9 @@ class StateStore:
                 agent INTEGER NOT NULL, epoch INTEGER NOT NULL, steps INTEGER NOT NULL,
                 message BLOB NOT NULL, PRIMARY KEY (agent, epoch));
             CREATE TABLE IF NOT EXISTS cuts (epoch INTEGER PRIMARY KEY, stops TEXT NOT NULL);
+            CREATE TABLE IF NOT EXISTS members (agent INTEGER PRIMARY KEY, key TEXT NOT NULL);
+            CREATE TABLE IF NOT EXISTS positions (
+                agent INTEGER PRIMARY KEY, state BLOB NOT NULL);
             """
         )
 
@@ -78,14 +84,38 @@ class StateStore:
         }
 
     # -- uploads and cuts ----------------------------------------------------------------------
-    def save_upload(self, counts: msg.Counts) -> bool:
-        """Persist an upload; False if this (agent, epoch) was already acknowledged."""
+    def save_upload(self, counts: msg.Counts, state: msg.AgentState | None = None) -> bool:
+        """Persist an upload and the agent's position after it, in one transaction; False
+        if this (agent, epoch) was already acknowledged."""
         try:
-            self.db.execute("INSERT INTO uploads VALUES (?, ?, ?, ?)",
-                            (counts.agent, counts.epoch, counts.steps, msg.encode(counts)))
+            with self.db:
+                self.db.execute("BEGIN")
+                self.db.execute("INSERT INTO uploads VALUES (?, ?, ?, ?)",
+                                (counts.agent, counts.epoch, counts.steps, msg.encode(counts)))
+                if state is not None:
+                    self.db.execute("INSERT OR REPLACE INTO positions VALUES (?, ?)",
+                                    (counts.agent, msgspec.json.encode(state)))
         except sqlite3.IntegrityError:
             return False
         return True
+
+    def has_upload(self, agent: int, epoch: int) -> bool:
+        return self.db.execute("SELECT 1 FROM uploads WHERE agent = ? AND epoch = ?",
+                               (agent, epoch)).fetchone() is not None
+
+    def positions(self) -> dict[int, msg.AgentState]:
+        """Each agent's position after its last acknowledged upload."""
+        rows = self.db.execute("SELECT agent, state FROM positions").fetchall()
+        return {agent: msgspec.json.decode(state, type=msg.AgentState)
+                for agent, state in rows}
+
+    # -- members -------------------------------------------------------------------------------
+    def save_member(self, agent: int, key: str) -> None:
+        """Agent ``agent``'s slot is held by the process with ``key`` (a join, a takeover)."""
+        self.db.execute("INSERT OR REPLACE INTO members VALUES (?, ?)", (agent, key))
+
+    def members(self) -> dict[int, str]:
+        return dict(self.db.execute("SELECT agent, key FROM members").fetchall())
 
     def uploads(self, epoch: int) -> list[msg.Counts]:
         rows = self.db.execute("SELECT message FROM uploads WHERE epoch = ? ORDER BY agent",

@@ -21,6 +21,11 @@ async def join(client, agent=None):
     return await response.json()
 
 
+def agent_auth(service, agent=0):
+    """The headers of the process holding agent ``agent``'s slot."""
+    return {**AUTH, "X-Agent-Key": service.keys[agent]}
+
+
 def state(service):
     c = service.coordinator
     return (c.total, c.transitions.tobytes(), c.reward_sums.tobytes(), len(service.replies),
@@ -56,10 +61,16 @@ async def test_join_assigns_slots_and_refuses_a_full_fleet(service_client):
 
 def counts_body(agent=0, epoch=0, reply_to=1, rows=((0, 1, 1, 2),), pairs=((0, 1),),
                 sums=(1.0,), steps=2):
+    checkpoints = len(small_plan().checkpoints)
+    position = {"epoch": epoch, "ints": [1, steps, agent, 1, 0, 0],
+                "floats": [float(steps), 1.0, 0.0, float(steps)],
+                "progress": [0.0, float(steps), 1.0, 0.7], "regret": [0.0] * checkpoints,
+                "pseudo_regret": [0.0] * checkpoints, "triggers": 0, "wasted_steps": 0}
     return {"agent": agent, "reply_to": reply_to,
             "message": {"type": "Counts", "epoch": epoch, "agent": agent, "steps": steps,
                         "transitions": [list(r) for r in rows], "pairs": [list(p) for p in pairs],
-                        "reward_sums": list(sums)}}
+                        "reward_sums": list(sums)},
+            "state": position}
 
 
 @pytest.mark.parametrize(
@@ -86,7 +97,8 @@ async def test_invalid_uploads_are_rejected_and_change_nothing(service_client, b
     await join(client)
     before = state(service)
     response = await client.post("/v1/counts", data=body,
-                                 headers={**AUTH, "Content-Type": "application/json"})
+                                 headers={**agent_auth(service),
+                                          "Content-Type": "application/json"})
     assert response.status == status
     payload = await response.json()
     assert text in payload["error"] and payload["status"] == status
@@ -97,7 +109,8 @@ async def test_oversized_bodies_get_413(service_client):
     service, client = service_client
     await join(client)
     before = state(service)
-    response = await client.post("/v1/counts", data=b"x" * (2 << 20), headers=AUTH)
+    response = await client.post("/v1/counts", data=b"x" * (2 << 20),
+                                 headers=agent_auth(service))
     assert response.status == 413 and (await response.json())["status"] == 413
     assert state(service) == before
 
@@ -105,20 +118,20 @@ async def test_oversized_bodies_get_413(service_client):
 async def test_uploads_are_idempotent(service_client):
     service, client = service_client
     await join(client)
-    first = await client.post("/v1/counts", json=counts_body(), headers=AUTH)
+    first = await client.post("/v1/counts", json=counts_body(), headers=agent_auth(service))
     assert await first.json() == {"ok": True, "duplicate": False}
-    again = await client.post("/v1/counts", json=counts_body(), headers=AUTH)
+    again = await client.post("/v1/counts", json=counts_body(), headers=agent_auth(service))
     assert await again.json() == {"ok": True, "duplicate": True}
     assert len(service.transport.inbox) == 1
 
 
 async def test_bad_queries_are_rejected(service_client):
-    _, client = service_client
+    service, client = service_client
     await join(client)
     for query in ("", "?agent=x", "?agent=5", "?agent=0&after=-1", "?agent=0&timeout=99"):
-        response = await client.get("/v1/events" + query, headers=AUTH)
+        response = await client.get("/v1/events" + query, headers=agent_auth(service))
         assert response.status == 422, query
-    response = await client.get("/v1/events?agent=1", headers=AUTH)
+    response = await client.get("/v1/events?agent=1", headers=agent_auth(service))
     assert response.status == 409
 
 
@@ -138,7 +151,8 @@ async def test_fuzzed_bodies_never_5xx_and_never_change_state(service_client, bo
         await join(client)
     before = state(service)
     response = await client.post(f"/v1/{endpoint}", data=json.dumps(body),
-                                 headers={**AUTH, "Content-Type": "application/json"})
+                                 headers={**agent_auth(service),
+                                          "Content-Type": "application/json"})
     assert response.status < 500
     if response.status != 200:
         assert state(service) == before
@@ -162,13 +176,15 @@ async def test_every_route_is_documented_and_responses_match_the_schemas(service
     for path, name in [("/v1/status", "Status"), ("/v1/metrics", "Metrics")]:
         response = await client.get(path, headers=AUTH)
         check(await response.json(), name)
-    events = await (await client.get("/v1/events?agent=0&timeout=2", headers=AUTH)).json()
+    events = await (await client.get("/v1/events?agent=0&timeout=2",
+                                     headers=agent_auth(service))).json()
     check(events, "EventList")
     for event in events["events"]:
         check(event, "Event")
     response = await client.get("/v1/policy", headers=AUTH)
     check(await response.json(), "PolicyView")
-    upload = await client.post("/v1/counts", json=counts_body(epoch=0, reply_to=99), headers=AUTH)
+    upload = await client.post("/v1/counts", json=counts_body(epoch=0, reply_to=99),
+                               headers=agent_auth(service))
     check(await upload.json(), "Ack")
     check(await (await client.get("/v1/status")).json(), "Error")
 
@@ -194,7 +210,7 @@ async def test_shutdown_closes_the_websockets():
     client = TestClient(TestServer(service.app()))
     await client.start_server()
     await join(client)
-    ws = await client.ws_connect("/v1/ws?agent=0", headers=AUTH)
+    ws = await client.ws_connect("/v1/ws?agent=0", headers=agent_auth(service))
     await service.close()  # what `serve` does before the runner's cleanup
     frame = await ws.receive()
     assert frame.type in (WSMsgType.CLOSE, WSMsgType.CLOSED)
@@ -205,8 +221,9 @@ async def test_shutdown_closes_the_websockets():
 async def test_one_upload_per_agent_and_epoch_whatever_event_it_answers(service_client):
     service, client = service_client
     await join(client)
-    await client.post("/v1/counts", json=counts_body(reply_to=1), headers=AUTH)
-    again = await client.post("/v1/counts", json=counts_body(reply_to=2), headers=AUTH)
+    await client.post("/v1/counts", json=counts_body(reply_to=1), headers=agent_auth(service))
+    again = await client.post("/v1/counts", json=counts_body(reply_to=2),
+                              headers=agent_auth(service))
     assert (await again.json())["duplicate"] is True
     assert len(service.transport.inbox) == 1
 
@@ -215,7 +232,8 @@ async def test_a_rejected_request_does_not_touch_last_seen(service_client):
     service, client = service_client
     await join(client)
     seen = dict(service.last_seen)
-    response = await client.post("/v1/counts", json=counts_body(steps=9), headers=AUTH)
+    response = await client.post("/v1/counts", json=counts_body(steps=9),
+                                 headers=agent_auth(service))
     assert response.status == 422
     assert service.last_seen == seen
 

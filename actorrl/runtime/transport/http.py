@@ -27,11 +27,13 @@ ENDPOINTS = {msg.Progress: "progress", msg.SyncRequest: "sync", msg.Counts: "cou
 
 
 class Envelope(msgspec.Struct, frozen=True):
-    """An agent's message and the event it answers."""
+    """An agent's message and the event it answers; an upload (:class:`Counts`) carries
+    the agent's position after it (``state``), from which a replacement process goes on."""
 
     agent: int
     reply_to: int
     message: msg.AnyMessage
+    state: msg.AgentState | None = None
 
 
 class Event(msgspec.Struct, frozen=True):
@@ -50,6 +52,8 @@ class HttpServerTransport(Transport):
         self.logs: list[list[tuple[int, bytes]]] = [[] for _ in range(agents)]
         self.next_seq = [1] * agents
         self.changed = [asyncio.Event() for _ in range(agents)]
+        # per agent, the events sent since its last upload that a replacement needs
+        self.replay: list[list[msg.Message]] = [[] for _ in range(agents)]
 
     async def to_agent(self, agent: int, message: msg.Message) -> None:
         self._append(agent, message, msg.encode(message))
@@ -69,11 +73,46 @@ class HttpServerTransport(Transport):
         raise NotImplementedError("agents POST their messages over HTTP")
 
     def _append(self, agent: int, message: msg.Message, data: bytes) -> None:
+        self._log(agent, data)
+        self.accounting.record(message, len(data))
+        self._remember(agent, message)
+
+    def _log(self, agent: int, data: bytes) -> None:
         seq = self.next_seq[agent]
         self.next_seq[agent] += 1
         self.logs[agent].append((seq, data))
-        self.accounting.record(message, len(data))
         self.changed[agent].set()
+
+    def _remember(self, agent: int, message: msg.Message) -> None:
+        """Keep what a replacement of ``agent`` needs: the epoch's policy, the latest
+        window (it re-runs the steps up to it at once) and what came after it."""
+        replay = self.replay[agent]
+        kind = type(message)
+        if kind is msg.Policy:
+            replay.clear()
+        elif kind is msg.Advance:
+            replay[:] = [m for m in replay if type(m) is msg.Policy]
+        replay.append(message)
+
+    def uploaded(self, agent: int) -> None:
+        """The agent's upload arrived: it needs none of the events before it again."""
+        self.replay[agent].clear()
+
+    def replace(self, agent: int) -> int:
+        """Start the agent's event log afresh for a replacement process: the events since
+        its last upload, numbered anew. Returns how many were re-sent."""
+        self.logs[agent] = []
+        replay = self.replay[agent]
+        ends = [m for m in replay if type(m) in (msg.Pause, msg.Finish)]
+        if ends and not any(type(m) is msg.Advance for m in replay):
+            # the window was sent before a restart: run up to the cut at once
+            epoch = ends[0].epoch if type(ends[0]) is msg.Pause else replay_epoch(replay)
+            window = msg.Advance(epoch, max(m.until for m in ends))
+            position = next(i for i, m in enumerate(replay) if m in ends)
+            replay.insert(position, window)
+        for message in replay:
+            self._log(agent, msg.encode(message))
+        return len(replay)
 
     def events_after(self, agent: int, after: int) -> list[tuple[int, bytes]]:
         """The agent's events numbered above ``after`` (older ones are dropped: seen)."""
@@ -88,6 +127,11 @@ class HttpServerTransport(Transport):
         self.changed[agent].clear()
         with contextlib.suppress(TimeoutError):
             await asyncio.wait_for(self.changed[agent].wait(), timeout)
+
+
+def replay_epoch(replay: list[msg.Message]) -> int:
+    """The epoch of a replay list (its policy's)."""
+    return next((m.epoch for m in replay if type(m) is msg.Policy), 0)
 
 
 class CoordinatorGone(RuntimeError):
@@ -108,12 +152,19 @@ class HttpAgentTransport(Transport):
         self.retries = retries
         self.backoff = backoff
         self.on_reconnect = on_reconnect
+        self.checkpoint = None  # the agent's position, sent with each upload
         self.last_seq = 0
         self.socket: aiohttp.ClientWebSocketResponse | None = None
         self.pending: list[tuple[int, msg.Message]] = []
 
+    def identify(self, agent: int, key: str) -> None:
+        """The slot and key the join gave: every later request sends them."""
+        self.agent = agent
+        self.headers["X-Agent-Key"] = key
+
     async def to_coordinator(self, message: msg.Message) -> None:
-        body = msgspec.json.encode(Envelope(self.agent, self.last_seq, message),
+        state = self.checkpoint() if type(message) is msg.Counts and self.checkpoint else None
+        body = msgspec.json.encode(Envelope(self.agent, self.last_seq, message, state),
                                    enc_hook=msg.encode_hook)
         self.accounting.record(message, len(body))
         await self.request("POST", f"/v1/{ENDPOINTS[type(message)]}", data=body)
