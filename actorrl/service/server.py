@@ -22,7 +22,9 @@ import contextlib
 import hmac
 import json
 import math
+import os
 import secrets
+import signal
 import time
 from collections import Counter
 from pathlib import Path
@@ -40,6 +42,7 @@ from actorrl.service.store import StateStore
 
 MAX_BODY = 1 << 20
 AGENT_KEY = "X-Agent-Key"
+KILL_AFTER_CUT = "ACTORRL_FAULT_KILL_AFTER_CUT"  # an epoch: die once its cut is saved
 HOLD_SECONDS = 2.0  # a slot's holder is live while connected or heard from this recently
 RESTART_SEQ = 1_000_000_000  # event numbers of the n-th restart start at n * RESTART_SEQ
 
@@ -109,6 +112,8 @@ class CoordinatorService:
         self._cut_at = time.perf_counter()
         if self.store is not None:
             self.store.save_cut(epoch, stops)
+            if os.environ.get(KILL_AFTER_CUT) == str(epoch):  # fault injection (tests)
+                os.kill(os.getpid(), signal.SIGKILL)
 
     def _synced(self, coordinator) -> None:
         if self.store is not None:
