@@ -100,7 +100,8 @@ def agent(
     token: Annotated[str | None, typer.Option(
         help=f"Bearer token (default: ${TOKEN_ENV}).")] = None,
     agent_id: Annotated[int | None, typer.Option(
-        "--agent", help="Rejoin as this agent id (default: take a free slot).")] = None,
+        "--agent", help="Join as this agent id: a slot nobody holds, or a dead agent's "
+                        "(taken over from its last upload). Default: a free slot.")] = None,
     seconds_per_step: Annotated[float, typer.Option(
         help="Wall-clock seconds per unit of simulated time (0: as fast as the coordinator "
              "allows).")] = 0.0,

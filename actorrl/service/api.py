@@ -14,7 +14,8 @@ VERSION = "v1"
 
 
 class JoinRequest(msgspec.Struct, forbid_unknown_fields=True):
-    """``agent``: rejoin with this id (after a disconnection); null: take a free slot."""
+    """``agent``: take this slot (a reconnection sends its ``X-Agent-Key``; a new process
+    takes a silent agent's slot over); null: the first slot nobody has held."""
 
     agent: int | None = None
 
