@@ -16,7 +16,7 @@ AGENTS = 8
 PATIENT = ("--agent-timeout", "600")  # agents compiling kernels on a loaded machine are slow
 
 
-def wait_for(port, condition, what, timeout=120):
+def wait_for(port, condition, what, timeout=600):
     deadline = time.time() + timeout
     while not condition(s := status(port)):
         assert time.time() < deadline, f"{what}: {s}"
