@@ -16,6 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from actorrl.kernels.step import CONSTANT, EXPONENTIAL, LOGNORMAL
+from actorrl.runtime.clock import decimal
 
 KINDS = {"constant": CONSTANT, "exponential": EXPONENTIAL, "lognormal": LOGNORMAL}
 
@@ -55,6 +56,24 @@ class DurationModel:
     def is_lockstep(self) -> bool:
         """True when every agent's n-th step completes at time n (the reference setting)."""
         return self.kind == "constant" and (self.speeds is None or set(self.speeds) == {1.0})
+
+
+def exact_shares(speeds: Sequence[float], samples: float) -> list[int]:
+    """The speeds as integers in exact proportion, ``v_i / sum(v) = V_i / sum(V)`` (each
+    speed the decimal written), for the speed-aware trigger's comparison
+    ``nu * sum(V) >= max(1, N) * V_i`` in 64-bit integers over up to ``samples`` samples."""
+    exact = [decimal(v) for v in speeds]
+    common = math.lcm(*(f.denominator for f in exact))
+    shares = [int(f * common) for f in exact]
+    g = math.gcd(*shares)
+    shares = [v // g for v in shares]
+    if sum(shares) * samples >= 2**63:
+        raise ValueError(
+            f"trigger='speed-aware' with speeds {list(speeds)}: their exact shares "
+            f"v_i / sum(v) = V_i / {sum(shares)} are too fine for 64-bit products over "
+            f"{samples:.3g} samples; use speeds with fewer decimals"
+        )
+    return shares
 
 
 def constant(speeds: Sequence[float] | None = None) -> DurationModel:

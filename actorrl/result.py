@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from fractions import Fraction
 
 import numpy as np
 
@@ -42,6 +43,10 @@ class SimulationResult:
     ``average_regret`` is their mean over agents, the paper's ``Delta / M``.
     Sync ``k`` (0-based) happened at simulated time ``sync_times[k]`` after
     ``sync_samples[k]`` samples in total, and installed ``policies[k]``.
+
+    With constant speeds, times are exact: each is a multiple of ``1 / ticks_per_unit``,
+    reported as the nearest float; :meth:`exact_times` gives the exact values
+    (``ticks_per_unit`` is 0 for random durations, whose times are float sums).
     """
 
     algorithm: str
@@ -68,6 +73,7 @@ class SimulationResult:
     wasted_steps: int = 0
     trigger: str = "paper"
     speeds: np.ndarray | None = None
+    ticks_per_unit: int = 1
     details: dict = field(default_factory=dict)
 
     def __repr__(self) -> str:
@@ -117,6 +123,16 @@ class SimulationResult:
         at unit speeds)."""
         samples = float(self.steps.sum())
         return theorem2_bound(self.agents, self.n_states, self.n_actions, samples)
+
+    def exact_times(self, times=None) -> list[Fraction]:
+        """The exact simulated times (of the syncs unless ``times`` is given) as
+        fractions: the multiples of ``1 / ticks_per_unit`` the floats stand for, or the
+        floats themselves for random durations."""
+        values = self.sync_times if times is None else np.asarray(times, dtype=np.float64)
+        d = self.ticks_per_unit
+        if not d:
+            return [Fraction(float(t)) for t in values]
+        return [Fraction(round(Fraction(float(t)) * d), d) for t in values]
 
     def rounds_until(self, times: np.ndarray) -> np.ndarray:
         """Number of syncs that happened at or before each of ``times``."""

@@ -7,10 +7,14 @@ keeps only each step's start state and completion time. When the coordinator dec
 cut, :func:`cut_back` undoes the steps after it (re-drawing their outcomes, which are
 pure functions of ``(seed, agent, step)``), so that they are re-drawn identically later.
 
+Times are in the run's ticks (:class:`~actorrl.runtime.clock.TimeGrid`): with constant
+durations every step takes ``step_ticks``, an integer, so completion times are exact
+integers and every comparison with them is exact; random durations are float64 sums.
+
 Mutable scalars travel in two small arrays (few arguments keep numba's dispatch cheap):
 ``ints = [state, step, agent, seed, duration_kind, n_buffered]`` and
-``floats = [time, speed, sigma, buffer_start_time]`` — ``state``/``step``/``time`` are
-those after the last step taken. ``progress = [next checkpoint, steps, realized reward,
+``floats = [time, speed, sigma, buffer_start_time, step_ticks]`` — ``state``/``step``/
+``time`` are those after the last step taken. ``progress = [next checkpoint, steps, realized reward,
 expected reward]``; checkpoint ``c`` is recorded when the first step completing after it
 is taken (or by :func:`finish_checkpoints`).
 """
@@ -20,10 +24,10 @@ from __future__ import annotations
 import numba as nb
 import numpy as np
 
-from actorrl.kernels.step import draw_step, step_duration
+from actorrl.kernels.step import CONSTANT, draw_step, step_duration
 
 STATE, STEP, AGENT, SEED, KIND, BUFFERED = range(6)
-TIME, SPEED, SIGMA, BUFFER_START = range(4)
+TIME, SPEED, SIGMA, BUFFER_START, STEP_TICKS = range(5)
 
 REACHED = 0
 """No further step completes by the requested time (or the horizon)."""
@@ -41,8 +45,8 @@ def run_chunk(
     policy: np.ndarray,
     epoch_start: np.ndarray,
     epoch_visits: np.ndarray,
-    trigger_scale: float,
-    trigger_share: float,
+    trigger_scale: int,
+    trigger_share: int,
     ints: np.ndarray,
     floats: np.ndarray,
     until: float,
@@ -62,7 +66,8 @@ def run_chunk(
     Buffered steps completed by ``final`` (no cut can come before it) first leave the
     undo buffer. A step triggers when ``epoch_visits[s, a] * trigger_scale >= max(1, N_k(s, a)) *
     trigger_share`` for the pair it visited (dist-UCRL: scale ``M``, share 1; a scale of
-    0 never triggers). ``epoch_visits`` counts the epoch's tentative visits in place.
+    0 never triggers); integers, so the comparison is exact. ``epoch_visits`` counts the
+    epoch's tentative visits in place.
     """
     s = ints[STATE]
     n = ints[STEP]
@@ -84,6 +89,7 @@ def run_chunk(
             k -= done
     speed = floats[SPEED]
     sigma = floats[SIGMA]
+    tick = floats[STEP_TICKS]
     c = int(progress[0])
     steps = progress[1]
     realized = progress[2]
@@ -95,7 +101,10 @@ def run_chunk(
         if k == capacity:
             status = FULL
             break
-        completion = t + step_duration(kind, speed, sigma, seed, agent, n + 1)
+        if kind == CONSTANT:
+            completion = t + tick
+        else:
+            completion = t + step_duration(kind, speed, sigma, seed, agent, n + 1)
         if completion > until:
             break
         while c < n_check and checkpoints[c] < completion:
@@ -115,7 +124,7 @@ def run_chunk(
         realized += r
         expected += mean_rewards[s, a]
         epoch_visits[s, a] += 1
-        triggers = trigger_scale > 0.0 and (
+        triggers = trigger_scale > 0 and (
             epoch_visits[s, a] * trigger_scale >= max(1, epoch_start[s, a]) * trigger_share
         )
         s = s_next

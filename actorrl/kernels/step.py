@@ -1,4 +1,7 @@
-"""One environment step and one step duration, compiled and shared by every engine."""
+"""One environment step and one random step duration, compiled and shared by every engine.
+
+Constant durations need no draw: they are exact tick counts (:mod:`actorrl.runtime.clock`).
+"""
 
 from __future__ import annotations
 
@@ -105,9 +108,8 @@ def normal_quantile(u: float) -> float:
 
 @nb.njit(cache=True, inline="always")
 def step_duration(kind: int, speed: float, sigma: float, seed: int, agent: int, step: int) -> float:
-    """Simulated duration of agent ``agent``'s ``step``-th step; its mean is ``1 / speed``."""
-    if kind == CONSTANT:
-        return 1.0 / speed
+    """Random duration (``EXPONENTIAL`` or ``LOGNORMAL``) of agent ``agent``'s ``step``-th
+    step; its mean is ``1 / speed``."""
     u = uniform(step_key(seed, agent, step), DURATION)
     if kind == EXPONENTIAL:
         return -math.log1p(-u) / speed

@@ -15,7 +15,7 @@ import numpy as np
 from actorrl.kernels import chunk
 from actorrl.kernels.step import initial_state, sampling_table
 from actorrl.runtime import messages as msg
-from actorrl.runtime.clock import VirtualClock, WallClock
+from actorrl.runtime.clock import TimeGrid, VirtualClock, WallClock
 from actorrl.runtime.transport.base import Transport
 
 
@@ -47,7 +47,11 @@ class Environment:
 
 
 class AgentCore:
-    """Agent ``index``'s stepping, cut-back, counts and regret records."""
+    """Agent ``index``'s stepping, cut-back, counts and regret records.
+
+    Its times (``advance``, ``cut``, ``trigger_time``) are ticks of the run's ``grid``;
+    ``checkpoints`` are given in simulated time, and so are the times of its messages.
+    """
 
     def __init__(
         self,
@@ -57,23 +61,27 @@ class AgentCore:
         duration_kind: int,
         speed: float,
         sigma: float,
-        trigger_scale: float,
-        trigger_share: float,
+        trigger_scale: int,
+        trigger_share: int,
         checkpoints: np.ndarray,
         buffer_size: int = 1 << 14,
         report_steps: bool = False,
+        grid: TimeGrid | None = None,
+        fleet_trigger: bool = True,
     ) -> None:
         self.index = index
         self.env = env
-        self.trigger_scale = trigger_scale
-        self.trigger_share = trigger_share
-        self.fleet_trigger = trigger_share == 1.0 and trigger_scale > 0  # the paper's rule
+        self.grid = grid = grid if grid is not None else TimeGrid()
+        self.trigger_scale = int(trigger_scale)
+        self.trigger_share = int(trigger_share)
+        # the paper's rule, whose scale is the fleet's size
+        self.fleet_trigger = fleet_trigger and trigger_share == 1 and trigger_scale > 0
         self.report_steps = report_steps  # mod-UCRL2: the server checks every step
-        self.checkpoints = checkpoints
+        self.checkpoints = grid.ticks_of(checkpoints)
         s, a = env.n_states, env.n_actions
         first = initial_state(env.initial_cdf, seed, index)
         self.ints = np.array([first, 0, index, seed, duration_kind, 0], dtype=np.int64)
-        self.floats = np.array([0.0, speed, sigma, 0.0])
+        self.floats = np.array([0.0, speed, sigma, 0.0, grid.step(speed)])
         self.states_buffer = np.empty(buffer_size, dtype=np.int64)
         self.times_buffer = np.empty(buffer_size)
         self.policy = np.zeros(s, dtype=np.int64)
@@ -94,7 +102,7 @@ class AgentCore:
         """Start epoch ``epoch`` with its policy and ``N_k`` (arrays or nested lists);
         ``agents``, when given, is the fleet's new size for the paper's trigger."""
         if agents is not None and self.fleet_trigger:
-            self.trigger_scale = float(agents)
+            self.trigger_scale = int(agents)
         self.epoch = epoch
         self.policy = np.asarray(policy, dtype=np.int64)
         self.epoch_start = np.asarray(visits, dtype=np.int64)
@@ -153,20 +161,27 @@ class AgentCore:
             self.trigger_time = None
         return kept_trigger
 
+    @property
+    def time(self) -> float:
+        """The completion tick of the last step taken."""
+        return float(self.floats[chunk.TIME])
+
     def progress(self) -> msg.Progress:
-        time = float(self.floats[chunk.TIME])
+        grid = self.grid
+        time = grid.time(self.time)
         if not self.report_steps:
-            return msg.Progress(self.epoch, self.index, time, self.trigger_time)
+            trigger = None if self.trigger_time is None else grid.time(self.trigger_time)
+            return msg.Progress(self.epoch, self.index, time, trigger)
         n = int(self.ints[chunk.BUFFERED])
         states = self.states_buffer[:n]
         pairs = np.column_stack([states, self.policy[states]])
-        return msg.Progress(self.epoch, self.index, time, None, self.times_buffer[:n].copy(),
+        return msg.Progress(self.epoch, self.index, time, None, grid.times(self.times_buffer[:n]),
                             pairs)
 
     def sync_request(self) -> msg.SyncRequest:
         """The request of this epoch's kept trigger (counted as sent)."""
         self.triggers += 1
-        return msg.SyncRequest(self.epoch, self.index, float(self.trigger_time))
+        return msg.SyncRequest(self.epoch, self.index, self.grid.time(self.trigger_time))
 
     def finish(self) -> msg.Report:
         """Record the remaining checkpoints (end of the run) and report."""
@@ -197,20 +212,22 @@ class AgentActor(AgentCore):
         receive = self.transport.agent_receiver(self.index)
         send = self.transport.to_coordinator
         realtime = self.clock.realtime
+        ticks = self.grid.ticks  # messages carry times on the grid: exact ticks back
         while True:
             message = await receive()
             kind = type(message)
             if kind is msg.Advance:
-                self.advance(message.until, message.final)
+                until = ticks(message.until)
+                self.advance(until, ticks(message.final))
                 if realtime:
                     await self.clock.wait_until(message.until)
                 if message.upload:
-                    await send(self.cut_and_take(message.until)[1])
+                    await send(self.cut_and_take(until)[1])
                 else:
                     await send(self.progress())
             elif kind is msg.Pause:
                 if message.epoch != self.answered[0]:
-                    kept, counts = self.cut_and_take(message.until)
+                    kept, counts = self.cut_and_take(ticks(message.until))
                     self.answered = (message.epoch,
                                      [self.sync_request(), counts] if kept else [counts])
                 for reply in self.answered[1]:  # a pause sent again (reconnection): same answer
@@ -222,7 +239,8 @@ class AgentActor(AgentCore):
                                      message.agents)
             elif kind is msg.Finish:
                 # A request sent before the horizon counts even if no sync can follow it.
-                if self.cut(message.until) and self.trigger_time < message.horizon:
+                if (self.cut(ticks(message.until))
+                        and self.trigger_time < ticks(message.horizon)):
                     await send(self.sync_request())
                 await send(self.finish())
                 return

@@ -7,6 +7,9 @@ then keeps its steps completed by ``tau* + L`` (``L`` = 0 for the instant pause;
 agent that triggers itself before that stops at its own trigger), uploads its counts,
 and the coordinator synchronises as soon as every agent has paused, at the latest stop.
 No epoch starts at or after the horizon.
+
+Times are ticks of the run's :class:`~actorrl.runtime.clock.TimeGrid` (exact for constant
+speeds); messages, the log and the persistence hooks carry them as simulated times.
 """
 
 from __future__ import annotations
@@ -20,6 +23,7 @@ import numpy as np
 from actorrl.kernels.interleave import first_doubling_trigger
 from actorrl.learn.synchronize import synchronize
 from actorrl.runtime import messages as msg
+from actorrl.runtime.clock import TimeGrid
 from actorrl.runtime.transport.base import Transport
 
 
@@ -46,6 +50,7 @@ class Coordinator:
         agents: int,
         horizon: float,
         transport: Transport,
+        grid: TimeGrid | None = None,
         latency: float = 0.0,
         period: float | None = None,
         interleaved: bool = False,
@@ -57,10 +62,12 @@ class Coordinator:
         self.agent_timeout = agent_timeout
         self.on_sync = None  # called after every sync (persistence hooks)
         self.on_cut = None  # called with the stops once an epoch's cut is decided
+        self.grid = grid = grid if grid is not None else TimeGrid()
         self.horizon = horizon
+        self.horizon_ticks = grid.ticks(horizon)  # the horizon T in ticks
         self.transport = transport
-        self.latency = latency
-        self.period = period
+        self.latency = grid.ticks(latency)
+        self.period = grid.ticks(period) if period else None
         self.interleaved = interleaved
         self.server_triggers = [0] * agents
         self.max_evi_iterations = max_evi_iterations
@@ -78,7 +85,7 @@ class Coordinator:
         """
         if resume is None:
             await self._synchronize(0.0)
-            start, length = 0.0, 1.0
+            start, length = 0.0, self.grid.ticks(1.0)
         else:
             start, length = await self._resume(resume)
         while True:
@@ -90,24 +97,26 @@ class Coordinator:
                 stop_all = await self._find_cut(start, length)
             if stop_all is None:
                 break
-            length = max(stop_all - start, 1e-9)
+            length = max(stop_all - start, self.grid.min_window)
             start = stop_all
             await self._synchronize(stop_all)
         return self.log
 
     async def _find_cut(self, start: float, length: float) -> float | None:
         """One dist-UCRL epoch from ``start``; returns its sync time, or None at the end."""
-        T = self.horizon
+        T = self.horizon_ticks
+        grid = self.grid
         triggers: dict[int, float] = {}
-        window = max(2.0 * length, 1e-9)
+        window = max(2.0 * length, grid.min_window)
         until = min(T, start + window)
         active = list(self.everyone)
         final = start  # no cut comes before the end of a window that found no trigger
         while True:
-            await self.transport.broadcast(active, msg.Advance(self.epoch, until, final=final))
+            await self.transport.broadcast(
+                active, msg.Advance(self.epoch, grid.time(until), final=grid.time(final)))
             for progress in await self._gather(active, msg.Progress):
                 if progress.trigger is not None:
-                    triggers[progress.agent] = progress.trigger
+                    triggers[progress.agent] = grid.ticks(progress.trigger)
             if triggers:
                 target = min(T, min(triggers.values()) + self.latency)
                 active = [i for i in self.everyone if i not in triggers and until < target]
@@ -127,7 +136,7 @@ class Coordinator:
             await self._finish(stops if triggers else dict.fromkeys(self.everyone, T))
             return None
         if self.on_cut is not None:
-            self.on_cut(self.epoch, stops)
+            self.on_cut(self.epoch, {i: grid.time(stop) for i, stop in stops.items()})
         await self._pause(stops, self.everyone)
         await self._collect_counts()
         return end
@@ -135,7 +144,8 @@ class Coordinator:
     async def _pause(self, stops: dict[int, float], agents: list[int]) -> None:
         for stop in sorted({stops[i] for i in agents}):  # one broadcast per distinct stop
             receivers = [i for i in agents if stops[i] == stop]
-            await self.transport.broadcast(receivers, msg.Pause(self.epoch, stop))
+            await self.transport.broadcast(receivers,
+                                           msg.Pause(self.epoch, self.grid.time(stop)))
 
     async def _resume(self, state: dict) -> tuple[float, float]:
         """Take over a previous coordinator's run from its durable state."""
@@ -150,13 +160,16 @@ class Coordinator:
         self.log.policies = [np.array(p, dtype=np.int64) for p in log["policies"]]
         self.log.evi_iterations = list(log["evi_iterations"])
         self.log.lost = list(log["lost"])
-        times = self.log.times
+        grid = self.grid
+        times = [grid.ticks(t) for t in self.log.times[-2:]]
         start = times[-1]
-        length = max(times[-1] - times[-2], 1e-9) if len(times) > 1 else 1.0
-        await self._announce(start)
-        stops = state.get("cut")
-        if stops is None:
+        length = (max(times[-1] - times[-2], grid.min_window) if len(times) > 1
+                  else grid.ticks(1.0))
+        await self._announce(self.log.times[-1])
+        cut = state.get("cut")
+        if cut is None:
             return start, length
+        stops = {i: grid.ticks(stop) for i, stop in cut.items()}
         # The cut was decided: the uploads acknowledged before the restart count, the others
         # are asked for again, then this epoch's sync happens as it would have.
         uploaded = {counts.agent for counts in state["uploads"]}
@@ -168,7 +181,7 @@ class Coordinator:
             self._add(counts)
         end = max(stops[i] for i in self.everyone)
         await self._synchronize(end)
-        return end, max(end - start, 1e-9)
+        return end, max(end - start, grid.min_window)
 
     async def _gather(self, agents: list[int], kind: type) -> list[msg.Message]:
         """One message of ``kind`` from each of ``agents`` (others are handled on the way).
@@ -215,18 +228,20 @@ class Coordinator:
     async def _find_interleaved_cut(self, start: float, length: float) -> float | None:
         """One mod-UCRL2 epoch: the server checks after every agent-step, in order of
         (completion time, agent); returns the sync time, or None at the end of the run."""
-        T = self.horizon
+        T = self.horizon_ticks
+        grid = self.grid
         visits = np.zeros_like(self.reward_sums, dtype=np.int64)
         epoch_start = self.transitions.sum(axis=2)
-        window = max(2.0 * length, 1e-9)
+        window = max(2.0 * length, grid.min_window)
         until = min(T, start + window)
         final = start
         while True:
-            await self.transport.broadcast(self.everyone,
-                                           msg.Advance(self.epoch, until, final=final))
+            await self.transport.broadcast(
+                self.everyone, msg.Advance(self.epoch, grid.time(until), final=grid.time(final)))
             reports = sorted(await self._gather(self.everyone, msg.Progress),
                              key=lambda p: p.agent)
-            times = np.concatenate([np.asarray(p.times, dtype=np.float64) for p in reports])
+            times = grid.ticks_of(np.concatenate(
+                [np.asarray(p.times, dtype=np.float64) for p in reports]))
             pairs = np.concatenate(
                 [np.asarray(p.pairs, dtype=np.int64).reshape(-1, 2) for p in reports]
             )
@@ -242,21 +257,24 @@ class Coordinator:
             final, until = until, min(T, until + window)
         tau, origin = float(times[order[k]]), int(agents[order[k]])
         self.server_triggers[origin] += 1
-        before = float(np.nextafter(tau, -np.inf))  # later agents keep steps before tau only
-        await self.transport.broadcast(self.everyone[: origin + 1], msg.Pause(self.epoch, tau))
-        await self.transport.broadcast(self.everyone[origin + 1 :], msg.Pause(self.epoch, before))
+        before = grid.before(tau)  # later agents keep steps before tau only
+        await self.transport.broadcast(self.everyone[: origin + 1],
+                                       msg.Pause(self.epoch, grid.time(tau)))
+        await self.transport.broadcast(self.everyone[origin + 1 :],
+                                       msg.Pause(self.epoch, grid.time(before)))
         await self._collect_counts()
         return tau
 
     async def _scheduled_cut(self, start: float) -> float | None:
         """One epoch of the periodic baseline: a sync at the next multiple of ``period``."""
         boundary = start + self.period
-        if boundary >= self.horizon:
+        if boundary >= self.horizon_ticks:
             await self.transport.broadcast(self.everyone, msg.Advance(self.epoch, self.horizon))
             await self._gather(self.everyone, msg.Progress)
-            await self._finish(dict.fromkeys(self.everyone, self.horizon))
+            await self._finish(dict.fromkeys(self.everyone, self.horizon_ticks))
             return None
-        await self.transport.broadcast(self.everyone, msg.Advance(self.epoch, boundary, True))
+        await self.transport.broadcast(self.everyone,
+                                       msg.Advance(self.epoch, self.grid.time(boundary), True))
         await self._collect_counts()
         return boundary
 
@@ -266,16 +284,17 @@ class Coordinator:
 
     async def _finish(self, stops: dict[int, float]) -> None:
         for i in self.everyone:
-            await self.transport.to_agent(i, msg.Finish(stops[i], self.horizon))
+            await self.transport.to_agent(i, msg.Finish(self.grid.time(stops[i]), self.horizon))
         reports = await self._gather(list(self.everyone), msg.Report)
         self.log.reports = sorted(reports, key=lambda r: r.agent)
 
-    async def _synchronize(self, time: float) -> None:
+    async def _synchronize(self, ticks: float) -> None:
         policy, iterations = synchronize(
             self.transitions, self.reward_sums, len(self.everyone), float(self.total),
             self.max_evi_iterations,
         )
         self.epoch = len(self.log.times)
+        time = self.grid.time(ticks)
         self.log.times.append(time)
         self.log.samples.append(self.total)
         self.log.policies.append(policy)

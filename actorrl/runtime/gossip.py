@@ -13,7 +13,10 @@ The :class:`GossipDriver` is the simulated network and clock, not a server: it l
 peers run tentative steps in windows of simulated time and hands them the network's
 deliveries in time order, exactly as the central runtime's coordinator runs windows.
 The exchange of counts takes no simulated time in the semantics (as the central
-uploads); its delivery times only measure each round's latency.
+uploads); its delivery times only measure each round's latency. The driver and the
+network count time in ticks of the run's :class:`~actorrl.runtime.clock.TimeGrid`
+(exact for constant speeds); a triggering step that completes exactly at the horizon
+makes no request.
 """
 
 from __future__ import annotations
@@ -26,6 +29,7 @@ import numpy as np
 from actorrl.learn.synchronize import synchronize
 from actorrl.runtime import messages as msg
 from actorrl.runtime.agent import AgentCore
+from actorrl.runtime.clock import TimeGrid
 from actorrl.runtime.network import SimulatedNetwork
 from actorrl.topology import Topology
 
@@ -51,8 +55,11 @@ class Peer(AgentCore):
     """A gossip peer: an agent that floods, aggregates and synchronises by itself."""
 
     def __init__(self, *args, neighbors: tuple[int, ...], parent: int, children: list[int],
-                 agents: int, broadcast: str, max_evi_iterations: int, **kwargs) -> None:
+                 agents: int, broadcast: str, max_evi_iterations: int,
+                 horizon: float = math.inf, **kwargs) -> None:
         super().__init__(*args, **kwargs)
+        # a trigger at the horizon (simulated time) makes no request
+        self.horizon_ticks = math.inf if math.isinf(horizon) else self.grid.ticks(horizon)
         self.neighbors = neighbors
         self.parent = parent
         self.children = children
@@ -90,7 +97,7 @@ class Peer(AgentCore):
         """Peers whose counts never came are out: the fleet goes on with the others."""
         self.members -= dead
         self.agents = len(self.members)
-        self.trigger_scale = float(self.agents)
+        self.trigger_scale = self.agents
         self._complete()
 
     def _complete(self) -> None:
@@ -153,7 +160,7 @@ class Peer(AgentCore):
     def _pause(self, now: float) -> None:
         self.stop = now
         kept, own = self.cut_and_take(now)
-        if kept:  # its own trigger is kept: it requested the sync
+        if kept and self.trigger_time < self.horizon_ticks:  # it requested the sync
             request = self.sync_request()
             self.seen.add(_identity(request))
             self._forward(request)
@@ -238,12 +245,13 @@ class GossipDriver:
     """Simulated time and the network for a set of peers (no protocol logic of its own)."""
 
     def __init__(self, peers: list[Peer], topology: Topology, network: SimulatedNetwork,
-                 horizon: float) -> None:
+                 horizon: float, grid: TimeGrid | None = None) -> None:
         self.peers = peers
         self.topology = topology
         self.network = network
-        self.horizon = horizon
-        self.crash_at = dict(network.faults.crashes)
+        self.grid = grid = grid if grid is not None else TimeGrid()
+        self.horizon = grid.ticks(horizon)
+        self.crash_at = {i: grid.ticks(t) for i, t in network.faults.crashes}
         self.log = GossipLog()
 
     def run(self) -> GossipLog:
@@ -252,18 +260,18 @@ class GossipDriver:
         self.log.sync_times.append(0.0)
         self.log.sync_samples.append(0)
         self.log.evi_iterations.append(self.peers[0].evi_iterations)
-        start, length = 0.0, 1.0
+        start, length = 0.0, self.grid.ticks(1.0)
         while True:
             end = self._epoch(start, length)
             if end is None:
                 return self.log
-            length = max(end - start, 1e-9)
+            length = max(end - start, self.grid.min_window)
             start = end
 
     def _epoch(self, start: float, length: float) -> float | None:
         T = self.horizon
         peers = self.peers
-        window = max(2.0 * length, 1e-9)
+        window = max(2.0 * length, self.grid.min_window)
         until = min(T, start + window)
         emitted: set[int] = set()
         self.last_delivery = start
@@ -271,10 +279,11 @@ class GossipDriver:
             for peer in peers:
                 if peer.stop is None:
                     peer.advance(min(until, self.crash_at.get(peer.index, math.inf)))
-            # own triggers and crashes (a trigger first at a tie), then deliveries
+            # own triggers before T and crashes (a trigger first at a tie), then deliveries
             local = sorted(
                 [(p.trigger_time, 0, p.index) for p in peers
-                 if p.trigger_time is not None and p.index not in emitted]
+                 if p.trigger_time is not None and p.trigger_time < T
+                 and p.index not in emitted]
                 # a paused peer's crash time lies in a later epoch of its own steps
                 + [(t, 1, i) for i, t in self.crash_at.items()
                    if peers[i].alive and peers[i].stop is None and t <= until]
@@ -327,9 +336,9 @@ class GossipDriver:
             and np.array_equal(p.reward_sums, first.reward_sums)
             for p in live
         )
-        self.log.sync_times.append(end)
+        self.log.sync_times.append(self.grid.time(end))
         self.log.sync_samples.append(first.total)
-        self.log.round_latency.append(last - min(stops))
+        self.log.round_latency.append(self.grid.time(last - min(stops)))
         self.log.evi_iterations.append(first.evi_iterations)
         return end
 
@@ -342,11 +351,13 @@ class GossipDriver:
         missing = set().union(*(p.members - set(p.deltas) for p in live if not p.synced))
         if not missing or any(i in missing for i in (p.index for p in live)):
             raise RuntimeError("gossip round stalled: a live peer's counts never arrived")
-        detected = last + self.network.faults.peer_timeout
+        grid = self.grid
+        detected = grid.time(last + grid.ticks(self.network.faults.peer_timeout))
         for peer in live:
             peer.declare_dead(missing)
+        crashes = dict(self.network.faults.crashes)
         for i in sorted(missing):
-            self.log.failures.append({"peer": i, "crashed_at": self.crash_at.get(i),
+            self.log.failures.append({"peer": i, "crashed_at": crashes.get(i),
                                       "detected_at": detected,
                                       "epoch": live[0].epoch})
 
@@ -393,21 +404,25 @@ def simulate_gossip(mdp, *, agents, horizon, seed, durations, latency, n_checkpo
     from actorrl.runtime.agent import Environment
     from actorrl.runtime.transport.base import Accounting
 
+    speeds = durations.speeds_for(agents)
+    grid = TimeGrid.build(
+        durations.kind == "constant", speeds, horizon,
+        (latency, faults.jitter, faults.retransmit_after or 0.0, faults.peer_timeout,
+         *(t for _, t in faults.crashes)))
     env = Environment.build(mdp.transitions, mdp.rewards, mdp.initial,
                             mdp.deterministic_rewards, gain)
-    speeds = durations.speeds_for(agents)
     checkpoints = checkpoint_times(horizon, n_checkpoints)
     parent, children = topology.spanning_tree(0)
     peers = [
         Peer(i, env, seed, durations.kind_code, float(speeds[i]), durations.sigma,
-             float(agents), 1.0, checkpoints, neighbors=topology.neighbors[i],
+             agents, 1, checkpoints, neighbors=topology.neighbors[i],
              parent=parent[i], children=children[i], agents=agents, broadcast=broadcast,
-             max_evi_iterations=max_evi_iterations)
+             max_evi_iterations=max_evi_iterations, horizon=horizon, grid=grid)
         for i in range(agents)
     ]
     accounting = Accounting()
-    network = SimulatedNetwork(latency, faults, accounting)
-    log = GossipDriver(peers, topology, network, float(horizon)).run()
+    network = SimulatedNetwork(grid.ticks(latency), faults, accounting, grid)
+    log = GossipDriver(peers, topology, network, float(horizon), grid).run()
     reports = log.reports
     return SimulationResult(
         algorithm=algorithm, engine="actors", mode="gossip", agents=agents,
@@ -423,6 +438,7 @@ def simulate_gossip(mdp, *, agents, horizon, seed, durations, latency, n_checkpo
         evi_iterations=np.array(log.evi_iterations, dtype=np.int64),
         messages=dict(accounting.messages), bytes=dict(accounting.bytes),
         wasted_steps=sum(r.wasted_steps for r in reports), speeds=speeds,
+        ticks_per_unit=grid.per_unit if grid.exact else 0,
         details={"topology": topology.name, "broadcast": broadcast,
                  "round_latency": np.array(log.round_latency), "policies_agree": log.agree,
                  "failures": log.failures,

@@ -6,7 +6,8 @@ lost with probability ``loss`` or delivered twice with probability ``duplicate``
 are then made reliable by acknowledgements: a sender retransmits every
 ``retransmit_after`` simulated time units (default: a round trip with the largest jitter,
 ``2 (latency + jitter) + 1``) until the receiver's ack arrives (acks can be lost too), and
-receivers drop the copies they have already seen.
+receivers drop the copies they have already seen. Times are ticks of the run's
+:class:`~actorrl.runtime.clock.TimeGrid`; the faults' times are given in simulated time.
 """
 
 from __future__ import annotations
@@ -18,6 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from actorrl.runtime import messages as msg
+from actorrl.runtime.clock import TimeGrid
 from actorrl.runtime.transport.base import Accounting
 
 
@@ -87,8 +89,12 @@ class Delivery:
 class SimulatedNetwork:
     """Links between peers, in simulated time; deliveries come out in time order."""
 
-    def __init__(self, latency: float, faults: Faults, accounting: Accounting) -> None:
+    def __init__(self, latency: float, faults: Faults, accounting: Accounting,
+                 grid: TimeGrid | None = None) -> None:
+        """``latency``: per hop, in ticks of ``grid``."""
+        grid = grid if grid is not None else TimeGrid()
         self.latency = latency
+        self.jitter = grid.ticks(faults.jitter)
         self.faults = faults
         self.accounting = accounting
         self.rng = np.random.default_rng(faults.seed)
@@ -99,8 +105,8 @@ class SimulatedNetwork:
         self.delivered: set[int] = set()
         self.dead: set[int] = set()
         self.stats = {"transmissions": 0, "retransmissions": 0, "lost": 0, "duplicated": 0}
-        self.rto = (faults.retransmit_after if faults.retransmit_after is not None
-                    else 2.0 * (latency + faults.jitter) + 1.0)
+        self.rto = (grid.ticks(faults.retransmit_after) if faults.retransmit_after is not None
+                    else 2.0 * (latency + self.jitter) + grid.ticks(1.0))
 
     def send(self, src: int, dst: int, message: msg.Message, now: float) -> None:
         """Transmit ``message`` from ``src`` to neighbour ``dst`` at simulated time ``now``."""
@@ -153,7 +159,7 @@ class SimulatedNetwork:
             self.stats["duplicated"] += 1
             copies = 2
         for _ in range(copies):
-            delay = self.latency + (self.rng.random() * faults.jitter if faults.jitter else 0.0)
+            delay = self.latency + (self.rng.random() * self.jitter if self.jitter else 0.0)
             self._push(Delivery(now + delay, 0, src, dst, link_id, message))
 
     def _schedule_retransmission(self, link_id: int, now: float) -> None:

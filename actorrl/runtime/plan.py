@@ -10,9 +10,12 @@ from __future__ import annotations
 import msgspec
 import numpy as np
 
+from actorrl.durations import exact_shares
+from actorrl.kernels.step import CONSTANT
 from actorrl.result import SimulationResult, checkpoint_times
 from actorrl.runtime import messages as msg
 from actorrl.runtime.agent import AgentActor, Environment
+from actorrl.runtime.clock import TimeGrid
 from actorrl.runtime.coordinator import Coordinator, SyncLog
 from actorrl.runtime.transport.base import Accounting, Transport
 
@@ -41,7 +44,9 @@ class RunPlan(msgspec.Struct, frozen=True, kw_only=True):
     @classmethod
     def build(cls, mdp, *, algorithm, agents, horizon, seed, durations, latency, period,
               n_checkpoints, gain, max_evi_iterations, speed_aware=False) -> RunPlan:
-        return cls(
+        """The plan of a run (arguments validated); raises if its times have no exact grid
+        (:class:`~actorrl.runtime.clock.GridOverflow`)."""
+        plan = cls(
             algorithm=algorithm, agents=agents, horizon=float(horizon), seed=seed,
             transitions=mdp.transitions.tolist(), rewards=mdp.rewards.tolist(),
             initial=mdp.initial.tolist(), deterministic_rewards=mdp.deterministic_rewards,
@@ -51,6 +56,15 @@ class RunPlan(msgspec.Struct, frozen=True, kw_only=True):
             checkpoints=checkpoint_times(horizon, n_checkpoints).tolist(),
             max_evi_iterations=max_evi_iterations,
         )
+        plan.grid  # noqa: B018 -- checked before anything runs
+        plan.trigger(0)
+        return plan
+
+    @property
+    def grid(self) -> TimeGrid:
+        """The run's tick grid: exact for constant durations, float time otherwise."""
+        return TimeGrid.build(self.duration_kind == CONSTANT, self.speeds, self.horizon,
+                              (self.latency, float(self.period)))
 
     @property
     def interleaved(self) -> bool:
@@ -69,25 +83,29 @@ class RunPlan(msgspec.Struct, frozen=True, kw_only=True):
         return Environment.build(self.transitions, self.rewards, self.initial,
                                  self.deterministic_rewards, self.gain)
 
-    def trigger(self, agent: int) -> tuple[float, float]:
-        """``(scale, share)`` of agent ``agent``'s trigger (scale 0: none)."""
+    def trigger(self, agent: int) -> tuple[int, int]:
+        """``(scale, share)`` of agent ``agent``'s trigger, integers (scale 0: none): the
+        paper's ``(M, 1)``, or the speed-aware ``(sum V, V_i)`` with ``V`` the speeds as
+        exact integers in proportion (``v_i / sum(v) = V_i / sum V``)."""
         if self.algorithm in ("periodic", "mod-ucrl2"):
-            return 0.0, 1.0
+            return 0, 1
         if self.speed_aware:
-            return float(sum(self.speeds)), float(self.speeds[agent])
-        return float(self.agents), 1.0
+            shares = exact_shares(self.speeds, samples=max(2**40, 2 * sum(self.speeds) * self.horizon))
+            return sum(shares), shares[agent]
+        return self.agents, 1
 
     def agent(self, index: int, env: Environment, transport: Transport, clock) -> AgentActor:
         scale, share = self.trigger(index)
         return AgentActor(index, env, self.seed, self.duration_kind, self.speeds[index],
                           self.sigma, scale, share, np.array(self.checkpoints),
-                          report_steps=self.interleaved, transport=transport, clock=clock)
+                          report_steps=self.interleaved, grid=self.grid,
+                          fleet_trigger=not self.speed_aware, transport=transport, clock=clock)
 
     def coordinator(self, transport: Transport, agent_timeout: float | None = None
                     ) -> Coordinator:
         return Coordinator(
             self.n_states, self.n_actions, self.agents, self.horizon, transport,
-            latency=self.latency,
+            grid=self.grid, latency=self.latency,
             period=float(self.period) if self.algorithm == "periodic" else None,
             interleaved=self.interleaved, max_evi_iterations=self.max_evi_iterations,
             agent_timeout=agent_timeout,
@@ -122,6 +140,7 @@ class RunPlan(msgspec.Struct, frozen=True, kw_only=True):
             control_messages=dict(accounting.control_messages),
             wasted_steps=sum(r.wasted_steps for r in reports),
             trigger="speed-aware" if self.speed_aware else "paper",
-            speeds=np.array(self.speeds),
+            speeds=np.array(self.speeds), 
+            ticks_per_unit=self.grid.per_unit if self.grid.exact else 0,
             details={"lost": log.lost} if log.lost else {},
         )

@@ -110,7 +110,8 @@ def make_peer(plan: RunPlan, index: int, neighbors: dict[int, str]) -> Peer:
                 plan.sigma, scale, share, np.array(plan.checkpoints),
                 neighbors=tuple(sorted(neighbors)), parent=-1, children=[],
                 agents=plan.agents, broadcast=FLOOD,
-                max_evi_iterations=plan.max_evi_iterations)
+                max_evi_iterations=plan.max_evi_iterations, horizon=plan.horizon,
+                grid=plan.grid)
 
 
 async def run_peer(plan: RunPlan, index: int, listen: tuple[str, int],
@@ -168,9 +169,10 @@ async def run_peer(plan: RunPlan, index: int, listen: tuple[str, int],
             if failures:
                 raise failures[0]
             now = min(plan.horizon, clock.now)
+            tick = plan.grid.floor(now)  # the peer counts time in ticks of the run's grid
             if peer.stop is None and not finished_steps:
-                peer.advance(now)
-                if peer.trigger_time is not None and peer.trigger_time < plan.horizon:
+                peer.advance(tick)
+                if peer.trigger_time is not None and peer.trigger_time < peer.horizon_ticks:
                     peer.emit_trigger(peer.trigger_time)
                 elif now >= plan.horizon:
                     finished_steps = True
@@ -188,7 +190,7 @@ async def run_peer(plan: RunPlan, index: int, listen: tuple[str, int],
                 elif message.epoch > peer.epoch:
                     later.append((sender, message))
                 elif message.epoch == peer.epoch:
-                    peer.receive(sender, message, max(float(peer.floats[0]), now))
+                    peer.receive(sender, message, max(peer.time, tick))
             flush()
             if peer.stop is not None and peer.synced:
                 peer.synchronize()
