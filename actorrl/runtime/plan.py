@@ -90,7 +90,8 @@ class RunPlan(msgspec.Struct, frozen=True, kw_only=True):
         if self.algorithm in ("periodic", "mod-ucrl2"):
             return 0, 1
         if self.speed_aware:
-            shares = exact_shares(self.speeds, samples=max(2**40, 2 * sum(self.speeds) * self.horizon))
+            samples = max(2**40, 2 * sum(self.speeds) * self.horizon)  # a bound on N and nu
+            shares = exact_shares(self.speeds, samples)
             return sum(shares), shares[agent]
         return self.agents, 1
 
@@ -140,7 +141,7 @@ class RunPlan(msgspec.Struct, frozen=True, kw_only=True):
             control_messages=dict(accounting.control_messages),
             wasted_steps=sum(r.wasted_steps for r in reports),
             trigger="speed-aware" if self.speed_aware else "paper",
-            speeds=np.array(self.speeds), 
+            speeds=np.array(self.speeds),
             ticks_per_unit=self.grid.per_unit if self.grid.exact else 0,
             details={"lost": log.lost} if log.lost else {},
         )

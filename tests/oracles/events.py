@@ -3,14 +3,22 @@
 Agent-steps are executed one by one in order of (completion time, agent). The first
 triggering step at ``tau*`` fixes the epoch's end: agents keep stepping until
 ``tau* + latency`` (an agent that triggers stops at its own trigger), then everybody
-synchronises. Only the draws and durations (pure functions of ``(seed, i, n)``) and the
-textbook SYNCHRONIZE of :mod:`oracles.lockstep` are shared with the code under test.
+synchronises. Only the random draws and durations (pure functions of ``(seed, i, n)``)
+and the textbook SYNCHRONIZE of :mod:`oracles.lockstep` are shared with the code under
+test.
+
+Times are exact for constant speeds: each speed, the horizon, the latency and the
+checkpoints are the decimals written (``Fraction(repr(x))``), agent ``i``'s ``n``-th step
+completes at the fraction ``n / v_i``, and the speed-aware shares are fractions too; the
+run's ``sync_times`` are then fractions. Random durations are float64 sums.
 """
 
 from __future__ import annotations
 
+import bisect
 import heapq
 from dataclasses import dataclass, field
+from fractions import Fraction
 
 import numba as nb
 import numpy as np
@@ -43,9 +51,20 @@ def run(mdp, agents, horizon, seed, kind, speeds, sigma, checkpoints, gain, late
     (gossip); every agent stops at the first pause to reach it or at its own trigger.
     """
 
+    exact = kind == 0  # constant durations: exact rational times
+
+    def number(x):
+        return Fraction(repr(float(x))) if exact else float(x)
+
+    horizon, latency = number(horizon), number(latency)
+    shares = [Fraction(repr(float(v))) for v in speeds]  # the speed-aware rule's, exact
+    speeds = [number(v) for v in speeds]
+    checkpoints = [number(c) for c in checkpoints]
+    period = None if period is None else number(period)
+
     def delay(o, p):
         if o == p:
-            return 0.0
+            return 0 * latency
         return latency if hops is None else hops[o][p] * latency
 
     n_states, n_actions = mdp.n_states, mdp.n_actions
@@ -53,15 +72,17 @@ def run(mdp, agents, horizon, seed, kind, speeds, sigma, checkpoints, gain, late
     reward_sums = np.zeros((n_states, n_actions))
     state = [_sample(mdp.initial, uniforms(seed, i, 0, NEXT_STATE)) for i in range(agents)]
     step = [0] * agents
-    clock = [0.0] * agents
+    clock = [number(0)] * agents
     history: list[list[tuple[float, float]]] = [[] for _ in range(agents)]  # (time, reward)
     out = EventRun(triggers=[0] * agents)
     total = 0
 
     def next_time(i):
+        if exact:
+            return clock[i] + 1 / speeds[i]
         return clock[i] + _duration(kind, speeds[i], sigma, seed, i, step[i] + 1)
 
-    sync_time = 0.0
+    sync_time = number(0)
     while True:
         policy = textbook_synchronize(counts, reward_sums, agents, total)
         out.sync_times.append(sync_time)
@@ -104,8 +125,8 @@ def run(mdp, agents, horizon, seed, kind, speeds, sigma, checkpoints, gain, late
                 continue
             if period is None:
                 # nu >= max(1, N) * share, cross-multiplied: share = v_i / sum(v) or 1 / M
-                scale, share = (sum(speeds), speeds[i]) if speed_aware else (agents, 1.0)
-                if epoch_visits[i, s, a] * scale >= max(1, start[s, a]) * share:
+                scale, share = (sum(shares), shares[i]) if speed_aware else (agents, 1)
+                if int(epoch_visits[i, s, a]) * scale >= max(1, int(start[s, a])) * share:
                     stopped.add(i)
                     if t < horizon:
                         out.triggers[i] += 1
@@ -121,9 +142,9 @@ def run(mdp, agents, horizon, seed, kind, speeds, sigma, checkpoints, gain, late
     out.steps = step[:]
     regret = np.empty((agents, len(checkpoints)))
     for i in range(agents):
-        times = np.array([h[0] for h in history[i]])
+        times = [h[0] for h in history[i]]
         rewards = np.cumsum([0.0] + [h[1] for h in history[i]])
-        done = np.searchsorted(times, checkpoints, side="right")
+        done = np.array([bisect.bisect_right(times, c) for c in checkpoints])
         regret[i] = gain * done - rewards[done]
     out.regret = regret
     return out

@@ -65,7 +65,7 @@ def test_per_hop_latency_equals_the_event_oracle(topology, broadcast, hop):
         graph = Topology(6, tuple((i, parent[i]) for i in range(6) if parent[i] >= 0))
     ref = events.run(MDP, 6, horizon, 2, 0, speeds, 0.0, checkpoint_times(horizon, 200),
                      res.optimal_gain, latency=hop, hops=graph.hops())
-    np.testing.assert_array_equal(res.sync_times, ref.sync_times)
+    assert res.exact_times() == ref.sync_times
     np.testing.assert_array_equal(res.policies, ref.policies)
     np.testing.assert_array_equal(res.triggers, ref.triggers)
     np.testing.assert_allclose(res.regret, ref.regret, rtol=0, atol=1e-9)
@@ -161,3 +161,34 @@ def test_bad_gossip_arguments_are_rejected(kwargs, message):
 def test_bad_faults_are_rejected(make, message):
     with pytest.raises(ValueError, match=message):
         make()
+
+
+@pytest.mark.parametrize("agents", [2, 4])
+@pytest.mark.parametrize("horizon", [1, 2, 17])
+def test_a_trigger_at_the_horizon_makes_no_request_in_any_mode(horizon, agents):
+    checkpoints = checkpoint_times(horizon, 200)
+    gain = actorrl.solve.optimal_gain(MDP)
+    common = {"agents": agents, "horizon": horizon, "seed": 2}
+    runs = {
+        "reference": actorrl.simulate(MDP, **common),
+        "central": actorrl.simulate(MDP, engine="actors", **common),
+        "http": actorrl.simulate(MDP, engine="actors", transport="http", **common),
+        **{f"gossip {t} {b}": gossip(agents, horizon, topology=t, broadcast=b)
+           for t in ("line", "ring", "complete") for b in ("flood", "spanning-tree")},
+    }
+    ref = events.run(MDP, agents, horizon, 2, 0, [1.0] * agents, 0.0, checkpoints, gain)
+    assert horizon > 1 or ref.triggers == [0] * agents  # every first step triggers, at T
+    for name, res in runs.items():
+        assert res.triggers.tolist() == ref.triggers, name
+        assert res.exact_times() == ref.sync_times, name
+        assert res.steps.tolist() == [horizon] * agents, name
+    for hop in (1.0, 2.5):
+        graph = resolve("line", agents)
+        ref = events.run(MDP, agents, horizon, 2, 0, [1.0] * agents, 0.0, checkpoints, gain,
+                         latency=hop, hops=graph.hops())
+        res = gossip(agents, horizon, topology="line", latency=hop)
+        assert res.triggers.tolist() == ref.triggers and res.exact_times() == ref.sync_times
+        ref = events.run(MDP, agents, horizon, 2, 0, [1.0] * agents, 0.0, checkpoints, gain,
+                         latency=hop)
+        res = actorrl.simulate(MDP, engine="actors", latency=hop, **common)
+        assert res.triggers.tolist() == ref.triggers and res.exact_times() == ref.sync_times

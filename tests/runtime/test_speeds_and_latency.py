@@ -37,7 +37,7 @@ def test_runtime_equals_event_oracle(kind, speeds, sigma, latency):
     code = actorrl.durations.KINDS[kind]
     ref = events.run(MDP, len(speeds), horizon, seed, code, speeds, sigma,
                      checkpoint_times(horizon, 200), res.optimal_gain, latency=latency)
-    np.testing.assert_array_equal(res.sync_times, ref.sync_times)
+    assert res.exact_times() == ref.sync_times
     np.testing.assert_array_equal(res.policies, ref.policies)
     np.testing.assert_array_equal(res.triggers, ref.triggers)
     np.testing.assert_array_equal(res.steps, ref.steps)
@@ -55,7 +55,7 @@ def test_speed_aware_trigger_and_periodic_equal_the_oracle_at_mixed_speeds():
                                speeds=speeds, latency=0.0, **extra)
         ref = events.run(mdp, 3, horizon, 1, 0, speeds, 0.0, checkpoints, res.optimal_gain,
                          **oracle_extra)
-        np.testing.assert_array_equal(res.sync_times, ref.sync_times)
+        assert res.exact_times() == ref.sync_times
         np.testing.assert_array_equal(res.policies, ref.policies)
         np.testing.assert_array_equal(res.triggers, ref.triggers)
         np.testing.assert_allclose(res.regret, ref.regret, rtol=0, atol=1e-9)
@@ -69,7 +69,7 @@ def test_mod_ucrl2_equals_the_oracle_with_random_durations():
                            engine="actors", speeds=model)
     ref = events.run(mdp, 3, horizon, 8, model.kind_code, speeds, 0.0,
                      checkpoint_times(horizon, 200), res.optimal_gain, server_trigger=True)
-    np.testing.assert_array_equal(res.sync_times, ref.sync_times)
+    assert res.exact_times() == ref.sync_times
     np.testing.assert_array_equal(res.policies, ref.policies)
     np.testing.assert_array_equal(res.triggers, ref.triggers)
     np.testing.assert_allclose(res.regret, ref.regret, rtol=0, atol=1e-9)
