@@ -4,8 +4,9 @@
 
 Prints agent-steps/s of both engines on RiverSwim-6 with equal speeds (and their
 ratio), the cost of a heterogeneous fleet (lognormal durations, sigma 0.5) relative to
-the equal-speed actor run and to constant speeds that differ by 1e-6 (steps never tie,
-as with random durations), and the fraction of wasted (cut-back) steps.
+the equal-speed actor run and to a fleet of constant speeds 0.5, 0.6, ..., 2.0 (exact
+time: steps tie only where their rational completion times are equal), and the fraction
+of wasted (cut-back) steps.
 """
 
 from __future__ import annotations
@@ -38,16 +39,16 @@ def main() -> None:
     args = parser.parse_args()
     mdp = riverswim(6)
     common = {"agents": args.agents, "horizon": args.horizon, "seed": 0}
+    mixed = [round(0.5 + 1.5 * i / max(1, args.agents - 1), 1) for i in range(args.agents)]
     runs = {
         "reference": lambda: actorrl.simulate(mdp, engine="reference", **common),
         "actors": lambda: actorrl.simulate(mdp, engine="actors", **common),
         "actors, lognormal 0.5": lambda: actorrl.simulate(
             mdp, engine="actors", speeds=actorrl.durations.lognormal(0.5), **common
         ),
-        # constant speeds that differ by 1e-6: no two agents' steps ever coincide, as with
-        # random durations, but nothing is random
-        "actors, speeds 1+1e-6 i": lambda: actorrl.simulate(
-            mdp, engine="actors", speeds=[1 + 1e-6 * i for i in range(args.agents)], **common
+        # constant speeds with one decimal: nothing random, few ties
+        "actors, speeds 0.5..2": lambda: actorrl.simulate(
+            mdp, engine="actors", speeds=mixed, **common
         ),
     }
     print(f"RiverSwim-6, dist-UCRL, M = {args.agents}, T = {args.horizon:g}, "
@@ -65,8 +66,8 @@ def main() -> None:
           "(target >= 0.5)")
     print(f"heterogeneous / equal-speed actor time: "
           f"{figures['actors, lognormal 0.5'] / figures['actors']:.2f}x (target <= 1.5)")
-    print(f"heterogeneous / untied constant speeds: "
-          f"{figures['actors, lognormal 0.5'] / figures['actors, speeds 1+1e-6 i']:.2f}x")
+    print(f"heterogeneous / constant speeds 0.5..2: "
+          f"{figures['actors, lognormal 0.5'] / figures['actors, speeds 0.5..2']:.2f}x")
 
 
 if __name__ == "__main__":

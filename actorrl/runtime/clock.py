@@ -137,14 +137,19 @@ def _build(constant: bool, speeds: tuple[float, ...], horizon: float,
         also = f" (and times {others})" if others else ""
         raise GridOverflow(
             f"speeds {list(speeds)} with horizon {horizon}{also} have no exact time grid "
-            f"in 64-bit times: steps of 1/v_i complete on a grid of 1/{d} time units (the "
-            f"least common multiple of the speeds' numerators and of the times' "
-            f"denominators), and {largest} is {decimal(largest) * d} ticks, more than the "
-            f"2**52 that are exact. Use speeds with fewer decimals or common factors (e.g. "
-            f"0.5, 1.5, 2.5), a shorter horizon, or random durations "
+            f"in 64-bit times: steps of 1/v_i complete on a grid of 1/{_short(d)} time units "
+            f"(the least common multiple of the speeds' numerators and of the times' "
+            f"denominators), and {largest} is {_short(decimal(largest) * d)} ticks, more "
+            f"than the 2**52 that are exact. Use speeds with fewer decimals or common "
+            f"factors (e.g. 0.5, 1.5, 2.5), a shorter horizon, or random durations "
             f"(actorrl.durations.exponential / lognormal)"
         )
     return TimeGrid(d)
+
+
+def _short(n) -> str:
+    """A count as written, or in scientific notation when it is long."""
+    return str(n) if n < 10**15 else f"{float(n):.3e}"
 
 
 class VirtualClock:

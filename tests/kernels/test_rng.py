@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numba as nb
 import numpy as np
-from hypothesis import given
+from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from actorrl.kernels.rng import step_key, uniform, uniforms
@@ -19,6 +19,7 @@ def _grid(seed, agents, steps, slot):
     return out
 
 
+@settings(deadline=None)  # the first example includes compiling the kernel
 @given(st.integers(0, 2**63 - 1), st.integers(0, 10_000), st.integers(0, 10**9), st.integers(0, 3))
 def test_draws_are_pure_functions_in_unit_interval(seed, agent, step, slot):
     u = uniforms(seed, agent, step, slot)

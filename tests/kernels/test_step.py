@@ -7,7 +7,6 @@ import numpy as np
 import pytest
 
 from actorrl.kernels.step import (
-    CONSTANT,
     EXPONENTIAL,
     LOGNORMAL,
     draw_step,
@@ -64,7 +63,7 @@ def _durations(kind, speed, sigma, n):
     return out
 
 
-@pytest.mark.parametrize("kind", [CONSTANT, EXPONENTIAL, LOGNORMAL])
+@pytest.mark.parametrize("kind", [EXPONENTIAL, LOGNORMAL])
 @pytest.mark.parametrize("speed", [0.5, 1.0, 4.0])
 def test_step_durations_have_mean_one_over_speed(kind, speed):
     durations = _durations(kind, speed, 0.5, 200_000)
