@@ -16,6 +16,8 @@ CASES = [
     ("constant", [1.0, 2.0, 0.5], 0.0, 0.0),
     ("constant", [1.0, 3.0], 0.0, 2.5),
     ("constant", [1.0, 1.0, 1.0, 1.0], 0.0, 7.0),
+    ("constant", [1.0, 2.5, 0.7], 0.0, 0.0),  # steps that tie at rational times
+    ("constant", [0.3, 1.0, 2.5, 4.0], 0.0, 1.7),
     ("exponential", [1.0, 1.0, 1.0], 0.0, 0.0),
     ("exponential", [0.5, 1.5, 4.0], 0.0, 1.0),
     ("lognormal", [1.0, 1.0, 2.0, 2.0], 0.5, 0.0),
@@ -49,12 +51,14 @@ def test_speed_aware_trigger_and_periodic_equal_the_oracle_at_mixed_speeds():
     mdp, speeds, horizon = garnet(4, 2, 2, seed=3), [1.0, 2.0, 0.5], 500.0
     checkpoints = checkpoint_times(horizon, 200)
     for extra, oracle_extra in [({"trigger": "speed-aware"}, {"speed_aware": True}),
+                                ({"trigger": "speed-aware", "speeds": [0.1, 0.2, 0.7]},
+                                 {"speed_aware": True, "speeds": [0.1, 0.2, 0.7]}),
                                 ({"algorithm": "periodic", "period": 40}, {"period": 40}),
                                 ({"algorithm": "mod-ucrl2"}, {"server_trigger": True})]:
         res = actorrl.simulate(mdp, agents=3, horizon=horizon, seed=1, engine="actors",
-                               speeds=speeds, latency=0.0, **extra)
-        ref = events.run(mdp, 3, horizon, 1, 0, speeds, 0.0, checkpoints, res.optimal_gain,
-                         **oracle_extra)
+                               **{"speeds": speeds, "latency": 0.0, **extra})
+        ref = events.run(mdp, 3, horizon, 1, 0, oracle_extra.pop("speeds", speeds), 0.0,
+                         checkpoints, res.optimal_gain, **oracle_extra)
         assert res.exact_times() == ref.sync_times
         np.testing.assert_array_equal(res.policies, ref.policies)
         np.testing.assert_array_equal(res.triggers, ref.triggers)
@@ -94,3 +98,17 @@ def test_latency_delays_the_syncs_and_zero_latency_is_the_instant_model():
     # Each sync happens `latency` after its trigger: never on a step boundary of the grid.
     assert np.all((late.sync_times[1:] - 3.0) % 1.0 == 0.0)
     assert not np.array_equal(late.sync_times, instant.sync_times)
+
+
+@pytest.mark.parametrize("extra", [{}, {"latency": 1.5}, {"algorithm": "mod-ucrl2"},
+                                   {"trigger": "speed-aware"}])
+def test_http_agents_keep_exact_time(extra):
+    kwargs = {"agents": 3, "horizon": 300, "seed": 4, "engine": "actors",
+              "speeds": [1.0, 2.5, 0.7], **extra}
+    queue = actorrl.simulate(MDP, **kwargs)
+    http = actorrl.simulate(MDP, transport="http", **kwargs)
+    assert http.exact_times() == queue.exact_times() and queue.sync_rounds > 5
+    np.testing.assert_array_equal(http.steps, [300, 750, 210])
+    np.testing.assert_array_equal(http.policies, queue.policies)
+    np.testing.assert_array_equal(http.triggers, queue.triggers)
+    np.testing.assert_array_equal(http.regret, queue.regret)
