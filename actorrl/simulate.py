@@ -51,7 +51,11 @@ def simulate(
 
     ``engine="reference"`` is the compiled lock-step oracle (unit speeds, instant pause);
     ``engine="actors"`` runs asyncio agent actors at the ``speeds`` given (a list, or a
-    duration model from :mod:`actorrl.durations`) with broadcast ``latency``.
+    duration model from :mod:`actorrl.durations`) with broadcast ``latency``. A speed is
+    the decimal written (``0.7`` is 7/10): with constant durations agent ``i``'s steps end
+    at the exact times ``n / v_i`` and it makes ``floor(v_i T)`` of them; speeds whose
+    exact time grid does not fit 64-bit times are refused
+    (:class:`~actorrl.runtime.clock.GridOverflow`).
     ``trigger="speed-aware"`` (dist-UCRL on the actors engine) replaces the paper's
     ``nu_i >= max(1, N) / M`` by ``nu_i >= max(1, N) v_i / sum(v)``.
     ``mode="gossip"`` runs dist-UCRL with no coordinator on a peer-to-peer ``topology``

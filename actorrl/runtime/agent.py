@@ -66,12 +66,13 @@ class AgentCore:
         checkpoints: np.ndarray,
         buffer_size: int = 1 << 14,
         report_steps: bool = False,
-        grid: TimeGrid | None = None,
+        *,
+        grid: TimeGrid,
         fleet_trigger: bool = True,
     ) -> None:
         self.index = index
         self.env = env
-        self.grid = grid = grid if grid is not None else TimeGrid()
+        self.grid = grid
         self.trigger_scale = int(trigger_scale)
         self.trigger_share = int(trigger_share)
         # the paper's rule, whose scale is the fleet's size

@@ -50,7 +50,7 @@ class Coordinator:
         agents: int,
         horizon: float,
         transport: Transport,
-        grid: TimeGrid | None = None,
+        grid: TimeGrid,
         latency: float = 0.0,
         period: float | None = None,
         interleaved: bool = False,
@@ -62,7 +62,7 @@ class Coordinator:
         self.agent_timeout = agent_timeout
         self.on_sync = None  # called after every sync (persistence hooks)
         self.on_cut = None  # called with the stops once an epoch's cut is decided
-        self.grid = grid = grid if grid is not None else TimeGrid()
+        self.grid = grid
         self.horizon = horizon
         self.horizon_ticks = grid.ticks(horizon)  # the horizon T in ticks
         self.transport = transport

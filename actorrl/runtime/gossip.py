@@ -245,11 +245,11 @@ class GossipDriver:
     """Simulated time and the network for a set of peers (no protocol logic of its own)."""
 
     def __init__(self, peers: list[Peer], topology: Topology, network: SimulatedNetwork,
-                 horizon: float, grid: TimeGrid | None = None) -> None:
+                 horizon: float, grid: TimeGrid) -> None:
         self.peers = peers
         self.topology = topology
         self.network = network
-        self.grid = grid = grid if grid is not None else TimeGrid()
+        self.grid = grid
         self.horizon = grid.ticks(horizon)
         self.crash_at = {i: grid.ticks(t) for i, t in network.faults.crashes}
         self.log = GossipLog()

@@ -90,9 +90,8 @@ class SimulatedNetwork:
     """Links between peers, in simulated time; deliveries come out in time order."""
 
     def __init__(self, latency: float, faults: Faults, accounting: Accounting,
-                 grid: TimeGrid | None = None) -> None:
+                 grid: TimeGrid) -> None:
         """``latency``: per hop, in ticks of ``grid``."""
-        grid = grid if grid is not None else TimeGrid()
         self.latency = latency
         self.jitter = grid.ticks(faults.jitter)
         self.faults = faults
