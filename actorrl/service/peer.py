@@ -169,9 +169,9 @@ async def run_peer(plan: RunPlan, index: int, listen: tuple[str, int],
             if failures:
                 raise failures[0]
             now = min(plan.horizon, clock.now)
-            tick = plan.grid.floor(now)  # the peer counts time in ticks of the run's grid
+            at = plan.grid.floor(now)  # the peer counts time in ticks of the run's grid
             if peer.stop is None and not finished_steps:
-                peer.advance(tick)
+                peer.advance(at)
                 if peer.trigger_time is not None and peer.trigger_time < peer.horizon_ticks:
                     peer.emit_trigger(peer.trigger_time)
                 elif now >= plan.horizon:
@@ -190,7 +190,7 @@ async def run_peer(plan: RunPlan, index: int, listen: tuple[str, int],
                 elif message.epoch > peer.epoch:
                     later.append((sender, message))
                 elif message.epoch == peer.epoch:
-                    peer.receive(sender, message, max(peer.time, tick))
+                    peer.receive(sender, message, max(peer.time, at))
             flush()
             if peer.stop is not None and peer.synced:
                 peer.synchronize()
