@@ -54,7 +54,8 @@ async def test_join_assigns_slots_and_refuses_a_full_fleet(service_client):
     assert service.task is not None
     response = await client.post("/v1/join", json={}, headers=AUTH)
     assert response.status == 409 and "full" in (await response.json())["error"]
-    assert (await join(client, agent=1))["agent"] == 1  # rejoining is fine
+    rejoin = await client.post("/v1/join", json={"agent": 1}, headers=agent_auth(service, 1))
+    assert (await rejoin.json())["agent"] == 1  # reconnecting with the agent's key is fine
     response = await client.post("/v1/join", json={"agent": 7}, headers=AUTH)
     assert response.status == 422
 
@@ -63,7 +64,7 @@ def counts_body(agent=0, epoch=0, reply_to=1, rows=((0, 1, 1, 2),), pairs=((0, 1
                 sums=(1.0,), steps=2):
     checkpoints = len(small_plan().checkpoints)
     position = {"epoch": epoch, "ints": [1, steps, agent, 1, 0, 0],
-                "floats": [float(steps), 1.0, 0.0, float(steps)],
+                "floats": [float(steps), 1.0, 0.0, float(steps), 1.0],
                 "progress": [0.0, float(steps), 1.0, 0.7], "regret": [0.0] * checkpoints,
                 "pseudo_regret": [0.0] * checkpoints, "triggers": 0, "wasted_steps": 0}
     return {"agent": agent, "reply_to": reply_to,
