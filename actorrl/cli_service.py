@@ -44,6 +44,7 @@ def serve(
     """Run an HTTP coordinator that remote agents join (see docs/http.md)."""
     from aiohttp import web
 
+    from actorrl.service import live
     from actorrl.service.server import CoordinatorService
     from actorrl.simulate import plan_run
 
@@ -69,8 +70,12 @@ def serve(
         bound = site._server.sockets[0].getsockname()[1]
         typer.echo(f"serving {run.label()} for {plan.agents} agents on "
                    f"http://{host}:{bound}", err=True)
-        if not given:
+        page = f"http://{host}:{bound}{live.PAGE}"
+        if given:
+            typer.echo(f"live page: {page} (it asks for the token)", err=True)
+        else:
             typer.echo(f"token: {secret}")
+            typer.echo(f"live page: {page}#token={secret}")
         stop = asyncio.Event()
         loop = asyncio.get_running_loop()
         for sig in (signal.SIGINT, signal.SIGTERM):

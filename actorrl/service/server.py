@@ -27,7 +27,7 @@ from actorrl.runtime import messages as msg
 from actorrl.runtime.plan import RunPlan
 from actorrl.runtime.transport.base import Accounting
 from actorrl.runtime.transport.http import Envelope, HttpServerTransport
-from actorrl.service import api
+from actorrl.service import api, live
 from actorrl.service.store import StateStore
 
 MAX_BODY = 1 << 20
@@ -65,6 +65,7 @@ class CoordinatorService:
         self.coordinator.on_sync = self._synced
         if self.store is not None:
             self._load()
+        self.live = live.FleetMonitor(plan, self.coordinator, resumed=self.resume is not None)
 
     # -- durable state ---------------------------------------------------------------------
     def _load(self) -> None:
@@ -98,6 +99,7 @@ class CoordinatorService:
         if self._cut_at is not None:
             self.round_seconds.append(time.perf_counter() - self._cut_at)
             self._cut_at = None
+        self.live.synced(self.round_seconds)
 
     # -- the app ---------------------------------------------------------------------------
     def app(self) -> web.Application:
@@ -116,6 +118,7 @@ class CoordinatorService:
             web.get("/v1/metrics", self.metrics),
             web.get("/v1/openapi.json", self.openapi),
         ])
+        live.add_routes(app, self)
         app.on_shutdown.append(self._shutdown)
         if self.resume is not None:
             app.on_startup.append(self._resume_on_startup)
@@ -139,7 +142,7 @@ class CoordinatorService:
 
     @web.middleware
     async def _authenticate(self, request: web.Request, handler):
-        if request.path == "/v1/openapi.json":
+        if request.path == "/v1/openapi.json" or request.path in live.PUBLIC:
             return await handler(request)
         header = request.headers.get("Authorization", "")
         if not header.startswith("Bearer "):
@@ -180,6 +183,7 @@ class CoordinatorService:
                                        f"{agent}")
         self.joined.add(agent)
         self._seen(agent)
+        self.live.joined(agent)
         if len(self.joined) == self.plan.agents and self.task is None:
             self._start()
         return _json(api.JoinResponse(agent, self.plan))
@@ -291,6 +295,7 @@ class CoordinatorService:
         self.replies.add(key)
         self._count(message, len(raw))
         self.transport.inbox.put(message)
+        self.live.received(agent, message)
         return _json(api.Ack(True))
 
     async def policy(self, request: web.Request) -> web.Response:

@@ -12,6 +12,7 @@ from hypothesis import strategies as st
 from service_support import AUTH, TOKEN, small_plan
 
 from actorrl.runtime import messages as msg
+from actorrl.service import live
 from actorrl.service.api import openapi
 
 
@@ -148,7 +149,7 @@ async def test_every_route_is_documented_and_responses_match_the_schemas(service
     service, client = service_client
     document = openapi()
     routes = {r.resource.canonical for r in service.app().router.routes()}
-    assert routes == set(document["paths"])
+    assert routes - live.ROUTES == set(document["paths"])  # the live page is for people
     schemas = document["components"]["schemas"]
 
     def check(payload, name):
