@@ -63,6 +63,7 @@ class FleetMonitor:
         self.sync_wall: list[float] = []  # wall time (Unix) of each sync
         self.sync_steps: list[np.ndarray] = []  # per-agent committed steps at each sync
         self.sync_rewards: list[np.ndarray] = []  # per-agent uploaded rewards at each sync
+        self.sync_mean_regret: list[float] = []  # over the agents not lost, at each sync
         self.round_seconds: list[float] = []
         self.version = 0
         self._changed = asyncio.Event()
@@ -96,6 +97,8 @@ class FleetMonitor:
         self.sync_wall.append(time.time())
         self.sync_steps.append(self.steps.copy())
         self.sync_rewards.append(self.rewards.copy())
+        regret = self.plan.gain * self.steps - self.rewards
+        self.sync_mean_regret.append(float(regret[self._alive()].mean()))
         self.round_seconds = round_seconds
         self._notify()
 
@@ -143,10 +146,8 @@ class FleetMonitor:
                   for i in range(plan.agents)]
         statuses = [a["status"] for a in agents]
         times = list(log.times)
-        by_sync = self.regret_at_syncs()
-        live = [i for i in range(plan.agents) if statuses[i] != "lost"] or [0]
-        mean_regret = by_sync[:, live].mean(axis=1).tolist() if known else []
-        regret_series = list(zip(times, mean_regret, strict=False))
+        live = self._alive()
+        regret_series = list(zip(times, self.sync_mean_regret, strict=False)) if known else []
         if known and self.reports and len(self.reports) == len(live):
             regret_series.append((plan.horizon, float(regret[live].mean())))
         latency = np.array(self.round_seconds, dtype=float)
@@ -182,6 +183,11 @@ class FleetMonitor:
         await self._changed.wait()
 
     # -- helpers ---------------------------------------------------------------------------
+    def _alive(self) -> list[int]:
+        """The agents not lost now (all of them if every one is)."""
+        return [i for i in range(self.plan.agents) if self.status(i) != "lost"] \
+            or list(range(self.plan.agents))
+
     def _losses(self, agent: int) -> int:
         return sum(1 for entry in self.coordinator.log.lost if entry["agent"] == agent)
 

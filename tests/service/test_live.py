@@ -223,6 +223,18 @@ def test_the_page_loads_nothing_from_outside():
         assert not re.search(r"https?://|@import|url\(", text), name
 
 
+def test_every_static_file_is_package_data():
+    """pyproject.toml ships each file of actorrl/service/static/ with the package."""
+    import tomllib
+
+    root = Path(__file__).resolve().parents[2]
+    config = tomllib.loads((root / "pyproject.toml").read_text())
+    patterns = config["tool"]["setuptools"]["package-data"]["actorrl.service"]
+    shipped = {f for pattern in patterns for f in (root / "actorrl/service").glob(pattern)}
+    assert set(STATIC.iterdir()) == shipped
+    assert {f.name for f in shipped} == {"live.html", *live.ASSETS}
+
+
 async def test_the_stream_sends_snapshots_and_ends_with_the_run(service_client):
     service, client = service_client
     response = await client.get("/live/events", headers=AUTH)
@@ -406,6 +418,7 @@ def test_the_page_in_a_real_browser_shows_the_fleet_live(browser):
     from selenium.webdriver.common.by import By
 
     plan = small_plan(agents=8, horizon=12_000.0)
+    shot = os.environ.get("ACTORRL_LIVE_SCREENSHOT")
     run = ServedRun(plan, TOKEN)
     text = lambda element_id: browser.find_element(By.ID, element_id).text  # noqa: E731
     try:
@@ -423,7 +436,7 @@ def test_the_page_in_a_real_browser_shows_the_fleet_live(browser):
         rows = browser.find_elements(By.CSS_SELECTOR, "#agents tbody tr")
         assert [r.get_attribute("data-status") for r in rows] == ["waiting"] * 8
 
-        run.start_agents(seconds_per_unit=0.0006, stagger=0.4)
+        run.start_agents(seconds_per_unit=0.002 if shot else 0.0006, stagger=0.4)
         joined = {wait_for(lambda: text("agents-count"), 5)}
         while "8 / 8" not in joined:
             joined.add(text("agents-count"))
@@ -444,7 +457,6 @@ def test_the_page_in_a_real_browser_shows_the_fleet_live(browser):
         regret = float(text("regret").replace(",", ""))  # known while the run goes on
         assert regret > 0 and not text("regret-detail").startswith("unknown")
         assert browser.find_elements(By.CSS_SELECTOR, "#chart-rounds polyline")
-        shot = os.environ.get("ACTORRL_LIVE_SCREENSHOT")
         if shot:  # when the fleet is halfway through the run
             wait_for(lambda: float(text("time").replace(",", "")) >= plan.horizon / 2, 60,
                      "half the horizon")

@@ -124,7 +124,7 @@
 
     if (snap.regret_known) {
       $("regret").textContent = num(snap.mean_regret, 1);
-      $("regret-detail").textContent = "mean of gain × steps − rewards";
+      $("regret-detail").textContent = "mean over the agents";
     } else {
       $("regret").textContent = "–";
       $("regret-detail").textContent = "unknown: uploads before a restart were not seen";
@@ -133,7 +133,7 @@
     const f = snap.fleet;
     $("agents-count").textContent = `${f.joined} / ${run.agents}`;
     $("agents-detail").textContent =
-      `${f.lost}\u00a0lost · ${f.replaced}\u00a0replaced · ${f.finished}\u00a0finished`;
+      `${f.lost} lost · ${f.replaced} replaced\n${f.finished} finished`;
 
     // simulated time runs from 0 to where the fleet is now (the horizon once it is over)
     const now = snap.state === "finished" ? run.horizon : Math.max(reached, snap.sync_time);
