@@ -54,30 +54,33 @@ class FleetMonitor:
         self.coordinator = coordinator
         self.regret_known = not resumed  # see synced()
         self.joins = [0] * m
-        self.replacements = [0] * m
+        self.replacements = [0] * m  # lost slots taken over by a process that joined later
+        self._replacing: set[int] = set()  # lost slots joined again, no message accepted yet
         self.steps = np.zeros(m, dtype=np.int64)  # committed: the uploaded counts' steps
         self.rewards = np.zeros(m)  # the uploaded counts' reward sums
         self.time = np.zeros(m)  # the furthest simulated time each agent reported
         self.last_contact: list[float | None] = [None] * m
         self.reports: dict[int, msg.Report] = {}
-        self.sync_wall: list[float] = []  # wall time (Unix) of each sync
         self.sync_steps: list[np.ndarray] = []  # per-agent committed steps at each sync
         self.sync_rewards: list[np.ndarray] = []  # per-agent uploaded rewards at each sync
         self.sync_mean_regret: list[float] = []  # over the agents not lost, at each sync
         self.round_seconds: list[float] = []
-        self.version = 0
         self._changed = asyncio.Event()
 
     # -- hooks -----------------------------------------------------------------------------
     def joined(self, agent: int) -> None:
-        """Agent ``agent`` joined (again, or as the replacement of a lost one)."""
+        """Agent ``agent`` joined (again, or for a lost slot: a replacement once the service
+        accepts a message of it)."""
         if self._losses(agent) > self.replacements[agent]:
-            self.replacements[agent] += 1
+            self._replacing.add(agent)
         self.joins[agent] += 1
         self._contact(agent)
 
     def received(self, agent: int, message: msg.Message) -> None:
         """An agent message the service accepted (not a duplicate) and queued."""
+        if agent in self._replacing:  # the lost slot is running again
+            self._replacing.discard(agent)
+            self.replacements[agent] += 1
         if isinstance(message, msg.Counts):
             self.steps[agent] += message.steps
             self.rewards[agent] += float(sum(message.reward_sums))
@@ -94,7 +97,6 @@ class FleetMonitor:
         # at a sync the coordinator has pooled exactly the uploads accepted so far
         self.regret_known = self.regret_known and \
             int(self.steps.sum()) == int(self.coordinator.total)
-        self.sync_wall.append(time.time())
         self.sync_steps.append(self.steps.copy())
         self.sync_rewards.append(self.rewards.copy())
         regret = self.plan.gain * self.steps - self.rewards
@@ -196,7 +198,6 @@ class FleetMonitor:
         self._notify()
 
     def _notify(self) -> None:
-        self.version += 1
         event, self._changed = self._changed, asyncio.Event()
         event.set()
 
@@ -257,10 +258,12 @@ async def _first(timeout: float, *waits) -> bool:
     """Wait for the first of ``waits`` (coroutines) to end, at most ``timeout`` seconds;
     whether one did."""
     tasks = [asyncio.ensure_future(w) for w in waits]
-    done, pending = await asyncio.wait(tasks, timeout=timeout,
-                                       return_when=asyncio.FIRST_COMPLETED)
-    for task in pending:
-        task.cancel()
+    try:
+        done, _ = await asyncio.wait(tasks, timeout=timeout,
+                                     return_when=asyncio.FIRST_COMPLETED)
+    finally:
+        for task in tasks:
+            task.cancel()
     return bool(done)
 
 
