@@ -54,8 +54,7 @@ class FleetMonitor:
         self.coordinator = coordinator
         self.regret_known = not resumed  # see synced()
         self.joins = [0] * m
-        self.replacements = [0] * m  # lost slots taken over by a process that joined later
-        self._replacing: set[int] = set()  # lost slots joined again, no message accepted yet
+        self.replacements = [0] * m  # slots taken over by a new process (the agent's died)
         self.steps = np.zeros(m, dtype=np.int64)  # committed: the uploaded counts' steps
         self.rewards = np.zeros(m)  # the uploaded counts' reward sums
         self.time = np.zeros(m)  # the furthest simulated time each agent reported
@@ -68,19 +67,15 @@ class FleetMonitor:
         self._changed = asyncio.Event()
 
     # -- hooks -----------------------------------------------------------------------------
-    def joined(self, agent: int) -> None:
-        """Agent ``agent`` joined (again, or for a lost slot: a replacement once the service
-        accepts a message of it)."""
-        if self._losses(agent) > self.replacements[agent]:
-            self._replacing.add(agent)
+    def joined(self, agent: int, takeover: bool = False) -> None:
+        """Agent ``agent`` joined (again: a reconnection; ``takeover``: a new process took
+        the slot of the agent, whose process died)."""
+        self.replacements[agent] += takeover
         self.joins[agent] += 1
         self._contact(agent)
 
     def received(self, agent: int, message: msg.Message) -> None:
         """An agent message the service accepted (not a duplicate) and queued."""
-        if agent in self._replacing:  # the lost slot is running again
-            self._replacing.discard(agent)
-            self.replacements[agent] += 1
         if isinstance(message, msg.Counts):
             self.steps[agent] += message.steps
             self.rewards[agent] += float(sum(message.reward_sums))
@@ -126,7 +121,7 @@ class FleetMonitor:
             return "waiting"
         if agent in self.reports:
             return "finished"
-        if self._losses(agent) > self.replacements[agent]:
+        if self._losses(agent):
             return "lost"
         if self.replacements[agent]:
             return "replaced"

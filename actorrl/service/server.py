@@ -198,7 +198,7 @@ class CoordinatorService:
         reconnection; a join naming a silent agent's id without its key takes it over."""
         body = _decode(await request.read(), api.JoinRequest)
         given = request.headers.get(AGENT_KEY)
-        resume = None
+        resume, takeover = None, False
         if body.agent is None:
             free = [i for i in range(self.plan.agents) if i not in self.keys]
             if not free:
@@ -228,8 +228,9 @@ class CoordinatorService:
                                        f"{self.hold_seconds:g} s")
             else:
                 key, resume = self._take_over(agent)
+                takeover = True
         self._seen(agent)
-        self.live.joined(agent)
+        self.live.joined(agent, takeover)
         if len(self.joined) == self.plan.agents and self.task is None:
             self._start()
         return _json(api.JoinResponse(agent, self.plan, key, resume))

@@ -112,17 +112,14 @@ def test_statuses_follow_joins_losses_and_replacements():
     assert [monitor.status(i) for i in range(3)] == ["running", "rejoined", "lost"]
     snap = monitor.snapshot("running")
     assert snap["fleet"] == {"joined": 3, "lost": 1, "replaced": 0, "finished": 0}
-    monitor.joined(2)  # a new process for the lost slot: lost until the run takes it
-    assert monitor.status(2) == "lost" and monitor.replacements == [0, 0, 0]
-    monitor.received(2, msg.Progress(5, 2, 80.0))
-    assert monitor.status(2) == "replaced" and monitor.replacements == [0, 0, 1]
-    monitor.joined(2)  # that process reconnecting is no second replacement
-    monitor.received(2, msg.Progress(5, 2, 81.0))
-    assert monitor.replacements == [0, 0, 1]
-    coordinator.log.lost.append({"agent": 2, "epoch": 9})
-    assert monitor.status(2) == "lost"
-    assert monitor.snapshot("running")["fleet"]["replaced"] == 1
-    assert [a["joins"] for a in monitor.snapshot("running")["agents"]] == [1, 2, 3]
+    monitor.joined(2, takeover=True)  # a lost slot stays lost (the server refuses joins)
+    assert monitor.status(2) == "lost" and monitor.replacements == [0, 0, 1]
+    monitor.joined(0, takeover=True)  # agent 0's process died: a new one took its slot
+    assert monitor.status(0) == "replaced" and monitor.replacements == [1, 0, 1]
+    monitor.joined(0)  # that process reconnecting is no second replacement
+    assert monitor.replacements == [1, 0, 1]
+    assert monitor.snapshot("running")["fleet"]["replaced"] == 2
+    assert [a["joins"] for a in monitor.snapshot("running")["agents"]] == [3, 2, 2]
 
 
 def test_contact_and_simulated_time_are_tracked():
@@ -202,7 +199,7 @@ async def test_the_monitor_matches_a_served_runs_result():
 async def test_a_lost_agent_shows_as_lost_on_a_served_run():
     """Agent 1 joins and then stays silent: the coordinator declares it lost after the
     agent timeout and finishes with agent 0; a process joining slot 1 afterwards is
-    refused by the run, so the slot stays lost."""
+    refused (409), so the slot stays lost."""
     plan = small_plan(agents=2)
     service = CoordinatorService(plan, TOKEN, agent_timeout=8.0)
     client = TestClient(TestServer(service.app()))
@@ -213,13 +210,13 @@ async def test_a_lost_agent_shows_as_lost_on_a_served_run():
         await client.post("/v1/join", json={"agent": 1}, headers=AUTH)
         await agent
         await service.done.wait()
-        assert (await client.post("/v1/join", json={"agent": 1}, headers=AUTH)).status == 200
+        assert (await client.post("/v1/join", json={"agent": 1}, headers=AUTH)).status == 409
     finally:
         await client.close()
     snap = service.live.snapshot("finished")
     assert [a["status"] for a in snap["agents"]] == ["finished", "lost"]
     assert snap["fleet"] == {"joined": 2, "lost": 1, "replaced": 0, "finished": 1}
-    assert snap["agents"][1]["joins"] == 2 and snap["agents"][1]["steps"] == 0
+    assert snap["agents"][1]["joins"] == 1 and snap["agents"][1]["steps"] == 0
     assert snap["mean_regret"] == pytest.approx(service.result.regret[0, -1])  # agent 0's
     assert snap["series"]["regret"][-1] == [plan.horizon, snap["mean_regret"]]
 

@@ -111,7 +111,7 @@ def test_a_takeover_continues_the_dead_agents_trajectory_exactly(kind, nth, vict
     service, died = asyncio.run(fleet_with_a_takeover(plan, victim, kind, nth, monkeypatch))
     want = actorrl.simulate(actorrl.envs.riverswim(6), seed=1, engine="actors", **kwargs)
     assert_same_run(service.result, want)
-    assert service.replacements[victim] == int(died)
+    assert service.replacements[victim] == service.live.replacements[victim] == int(died)
     assert died or (kind is msg.SyncRequest and want.triggers[victim] < nth)
 
 
