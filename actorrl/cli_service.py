@@ -5,6 +5,7 @@ from __future__ import annotations
 import asyncio
 import os
 import secrets
+import sqlite3
 import signal
 from pathlib import Path
 from typing import Annotated
@@ -60,6 +61,9 @@ def serve(
         service = CoordinatorService(plan, secret, state, agent_timeout=agent_timeout)
     except ValueError as exc:
         fail(str(exc))
+    except (OSError, sqlite3.Error) as exc:
+        fail(f"--state {state}: cannot use it as the state file ({exc}); give the path of "
+             "a new or earlier state file in a writable directory")
 
     async def main() -> None:
         runner = web.AppRunner(service.app(), access_log=None, shutdown_timeout=5.0)

@@ -11,15 +11,28 @@ time (``res.control_messages``).
 
 from __future__ import annotations
 
-from typing import ClassVar
+from typing import Annotated, ClassVar
 
 import msgspec
 import numba as nb
 import numpy as np
 
 
-class Message(msgspec.Struct, tag=True, frozen=True, array_like=False):
-    """Base of every message; ``KIND`` names it in the accounting."""
+MAX_INT = 2**53 - 1
+"""The largest integer a message carries (JSON's safe integers): no count can overflow."""
+
+Index = Annotated[int, msgspec.Meta(ge=0, le=MAX_INT)]
+"""An epoch, agent, state, action or step count: never negative."""
+Count = Annotated[int, msgspec.Meta(ge=1, le=MAX_INT)]
+"""A sample count of an upload row: at least 1."""
+Time = Annotated[float, msgspec.Meta(ge=0.0)]
+"""A simulated time: never negative."""
+
+
+class Message(msgspec.Struct, tag=True, frozen=True, array_like=False,
+              forbid_unknown_fields=True):
+    """Base of every message; ``KIND`` names it in the accounting. Decoding refuses
+    unknown fields, negative indices and integers beyond :data:`MAX_INT`."""
 
     KIND: ClassVar[str] = ""
     PROTOCOL: ClassVar[bool] = True
@@ -29,28 +42,28 @@ class Policy(Message, frozen=True):
     """Coordinator → agents: the policy and ``N_k`` of epoch ``epoch``."""
 
     KIND: ClassVar[str] = "policy"
-    epoch: int
-    time: float
-    policy: list[int]
-    visits: list[list[int]]
-    agents: int | None = None  # the fleet's size M now (agents can be lost over HTTP)
+    epoch: Index
+    time: Time
+    policy: list[Index]
+    visits: list[list[Index]]
+    agents: Index | None = None  # the fleet's size M now (agents can be lost over HTTP)
 
 
 class SyncRequest(Message, frozen=True):
     """Agent → coordinator: its step completing at ``time`` met the trigger."""
 
     KIND: ClassVar[str] = "sync_request"
-    epoch: int
-    agent: int
-    time: float
+    epoch: Index
+    agent: Index
+    time: Time
 
 
 class Pause(Message, frozen=True):
     """Coordinator → agent: stop epoch ``epoch`` after the steps completed by ``until``."""
 
     KIND: ClassVar[str] = "pause"
-    epoch: int
-    until: float
+    epoch: Index
+    until: Time
 
 
 class Counts(Message, frozen=True):
@@ -61,12 +74,12 @@ class Counts(Message, frozen=True):
     """
 
     KIND: ClassVar[str] = "counts"
-    epoch: int
-    agent: int
-    steps: int
-    transitions: list[tuple[int, int, int, int]]
-    pairs: list[tuple[int, int]]
-    reward_sums: list[float]
+    epoch: Index
+    agent: Index
+    steps: Index
+    transitions: list[tuple[Index, Index, Index, Count]]
+    pairs: list[tuple[Index, Index]]
+    reward_sums: list[Time]
 
 
 class Advance(Message, frozen=True):
@@ -75,10 +88,10 @@ class Advance(Message, frozen=True):
 
     KIND: ClassVar[str] = "advance"
     PROTOCOL: ClassVar[bool] = False
-    epoch: int
-    until: float
+    epoch: Index
+    until: Time
     upload: bool = False
-    final: float = 0.0  # no cut of this epoch comes before this time: steps by it are kept
+    final: Time = 0.0  # no cut of this epoch comes before this time: steps by it are kept
 
 
 class Progress(Message, frozen=True):
@@ -88,12 +101,12 @@ class Progress(Message, frozen=True):
 
     KIND: ClassVar[str] = "progress"
     PROTOCOL: ClassVar[bool] = False
-    epoch: int
-    agent: int
-    time: float
-    trigger: float | None = None
-    times: list[float] | None = None
-    pairs: list[tuple[int, int]] | None = None
+    epoch: Index
+    agent: Index
+    time: Time
+    trigger: Time | None = None
+    times: list[Time] | None = None
+    pairs: list[tuple[Index, Index]] | None = None
 
 
 class Finish(Message, frozen=True):
@@ -102,8 +115,8 @@ class Finish(Message, frozen=True):
 
     KIND: ClassVar[str] = "finish"
     PROTOCOL: ClassVar[bool] = False
-    until: float
-    horizon: float
+    until: Time
+    horizon: Time
 
 
 class Report(Message, frozen=True):
@@ -111,10 +124,10 @@ class Report(Message, frozen=True):
 
     KIND: ClassVar[str] = "report"
     PROTOCOL: ClassVar[bool] = False
-    agent: int
-    steps: int
-    triggers: int
-    wasted_steps: int
+    agent: Index
+    steps: Index
+    triggers: Index
+    wasted_steps: Index
     regret: list[float]
     pseudo_regret: list[float]
 

@@ -16,6 +16,7 @@ import asyncio
 import contextlib
 import hmac
 import json
+import logging
 import time
 from collections import Counter
 from pathlib import Path
@@ -28,6 +29,9 @@ from actorrl.runtime.plan import RunPlan
 from actorrl.runtime.transport.base import Accounting
 from actorrl.runtime.transport.http import Envelope, HttpServerTransport
 from actorrl.service import api
+from actorrl.service.bounds import agent_bounds
+from actorrl.service.grants import Grants
+from actorrl.service.limits import AgentSlots, RateLimit, quiet_bad_requests
 from actorrl.service.store import StateStore
 
 MAX_BODY = 1 << 20
@@ -36,6 +40,10 @@ RESTART_SEQ = 1_000_000_000  # event numbers of the n-th restart start at n * RE
 
 class CoordinatorService:
     """One run's coordinator behind the HTTP API."""
+
+    max_poll = 60.0  # the longest long poll (seconds) a request may ask for
+    polls_per_agent = 4  # concurrent long polls of one agent
+    sockets_per_agent = 2  # concurrent WebSockets of one agent
 
     def __init__(self, plan: RunPlan, token: str, state: str | Path | None = None,
                  agent_timeout: float | None = None) -> None:
@@ -101,8 +109,9 @@ class CoordinatorService:
 
     # -- the app ---------------------------------------------------------------------------
     def app(self) -> web.Application:
+        self._setup_checks()
         app = web.Application(client_max_size=MAX_BODY,
-                              middlewares=[self._errors, self._authenticate])
+                              middlewares=[self._errors, self._authenticate, self._limit_joins])
         app.add_routes([
             web.post("/v1/join", self.join),
             web.get("/v1/ws", self.websocket),
@@ -121,6 +130,23 @@ class CoordinatorService:
             app.on_startup.append(self._resume_on_startup)
         return app
 
+    def _setup_checks(self) -> None:
+        """What every agent message is checked against: the events sent (recorded as the
+        transport appends them), the agents' step bounds, the limits."""
+        if getattr(self, "grants", None) is not None:
+            return
+        self.grants = Grants(self.plan.agents, self.transport.next_seq[0])
+        self.transport.on_event = self.grants.sent
+        if self.resume is not None and self.resume.get("cut"):
+            for agent, stop in self.resume["cut"].items():
+                self.grants.cuts[agent][self.resume["epoch"]] = stop
+        self.step_bounds = agent_bounds(self.plan)
+        self.polls = AgentSlots(self.plan.agents, self.polls_per_agent, "long polls")
+        self.socket_slots = AgentSlots(self.plan.agents, self.sockets_per_agent, "WebSockets")
+        self.join_limit = RateLimit(burst=max(16, 2 * self.plan.agents),
+                                    per_second=max(4.0, float(self.plan.agents)))
+        quiet_bad_requests()
+
     async def _resume_on_startup(self, app: web.Application) -> None:
         self._start()  # a restarted coordinator goes on at once; agents rejoin
 
@@ -135,7 +161,18 @@ class CoordinatorService:
                 raise
             reason = exc.text if exc.text and not exc.text.startswith(str(exc.status)) \
                 else exc.reason
-            return _error(exc.status, reason)
+            response = _error(exc.status, reason)
+            for name in ("Allow", "Retry-After"):
+                if name in exc.headers:
+                    response.headers[name] = exc.headers[name]
+            return response
+
+    @web.middleware
+    async def _limit_joins(self, request: web.Request, handler):
+        if request.path == "/v1/join" and not self.join_limit.take():
+            raise web.HTTPTooManyRequests(
+                text="too many join attempts: retry in a second", headers={"Retry-After": "1"})
+        return await handler(request)
 
     @web.middleware
     async def _authenticate(self, request: web.Request, handler):
@@ -214,7 +251,14 @@ class CoordinatorService:
     async def websocket(self, request: web.Request) -> web.WebSocketResponse:
         agent, after = self._agent_query(request)
         ws = web.WebSocketResponse(heartbeat=20.0)
-        await ws.prepare(request)
+        if not ws.can_prepare(request).ok:
+            raise api.Invalid(400, "not a WebSocket upgrade: connect with a WebSocket client")
+        with self.socket_slots.hold(agent):
+            await ws.prepare(request)
+            return await self._serve_socket(ws, agent, after)
+
+    async def _serve_socket(self, ws: web.WebSocketResponse, agent: int,
+                            after: int) -> web.WebSocketResponse:
         sockets = self.sockets
         sockets.add(ws)
         self.connected.add(agent)
@@ -247,9 +291,11 @@ class CoordinatorService:
             timeout = float(request.query.get("timeout", "25"))
         except ValueError:
             raise api.Invalid(422, "timeout must be a number of seconds") from None
-        if not 0 <= timeout <= 60:
-            raise api.Invalid(422, f"timeout must be in [0, 60] seconds, got {timeout}")
-        await self.transport.wait_for_events(agent, after, timeout)
+        if not 0 <= timeout <= self.max_poll:
+            raise api.Invalid(422, f"timeout must be in [0, {self.max_poll:g}] seconds, got "
+                                   f"{timeout}")
+        with self.polls.hold(agent):
+            await self.transport.wait_for_events(agent, after, timeout)
         self._seen(agent)
         events = [{"seq": seq, "message": json.loads(data)}
                   for seq, data in self.transport.events_after(agent, after)]
@@ -266,13 +312,17 @@ class CoordinatorService:
             raise api.Invalid(422, f"/v1/{endpoint} takes a {expected.__name__} message, "
                                    f"not {type(message).__name__}")
         agent = envelope.agent
+        if agent >= self.plan.agents:
+            raise api.Invalid(422, f"agent must be in 0..{self.plan.agents - 1}, got {agent}")
         if agent not in self.joined:
             raise api.Invalid(409, f"agent {agent} has not joined: POST /v1/join first")
         self._refuse_lost(agent)
         if getattr(message, "agent", agent) != agent:
             raise api.Invalid(422, f"the envelope says agent {agent} but the message says "
                                    f"{message.agent}")
-        api.check_message(message, self.plan, self.coordinator.epoch)  # raises: no change
+        context = api.Context(envelope.reply_to, self.grants, self.step_bounds,
+                              self.coordinator.log)
+        api.check_message(message, self.plan, self.coordinator.epoch, context)  # no change
         self._seen(agent)
         key = (agent, envelope.reply_to, message.KIND)
         if key in self.replies:
@@ -314,10 +364,10 @@ class CoordinatorService:
                   for i in range(self.plan.agents)]
         messages, size, control = self._totals()
         return _json(api.Metrics(len(c.log.times), dict(messages), dict(size), dict(control),
-                                 agents))
+                                 agents, api.RoundSeconds.of(self.round_seconds)))
 
     async def openapi(self, request: web.Request) -> web.Response:
-        return web.json_response(api.openapi())
+        return web.json_response(api.openapi(self.plan, max_poll=self.max_poll))
 
     # -- helpers ---------------------------------------------------------------------------
     def _agent_query(self, request: web.Request) -> tuple[int, int]:
@@ -333,6 +383,10 @@ class CoordinatorService:
         if agent not in self.joined:
             raise api.Invalid(409, f"agent {agent} has not joined: POST /v1/join first")
         self._refuse_lost(agent)
+        last = self.transport.last_seq(agent)
+        if after > last:
+            raise api.Invalid(409, f"after = {after} but the last event of agent {agent} is "
+                                   f"{last}: pass the number of the last event you received")
         return agent, after
 
     def _refuse_lost(self, agent: int) -> None:

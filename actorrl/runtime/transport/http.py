@@ -26,18 +26,18 @@ ENDPOINTS = {msg.Progress: "progress", msg.SyncRequest: "sync", msg.Counts: "cou
              msg.Report: "report"}
 
 
-class Envelope(msgspec.Struct, frozen=True):
+class Envelope(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
     """An agent's message and the event it answers."""
 
-    agent: int
-    reply_to: int
+    agent: msg.Index
+    reply_to: msg.Index
     message: msg.AnyMessage
 
 
-class Event(msgspec.Struct, frozen=True):
+class Event(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
     """Event ``seq`` of an agent's log."""
 
-    seq: int
+    seq: msg.Index
     message: msg.AnyMessage
 
 
@@ -50,6 +50,7 @@ class HttpServerTransport(Transport):
         self.logs: list[list[tuple[int, bytes]]] = [[] for _ in range(agents)]
         self.next_seq = [1] * agents
         self.changed = [asyncio.Event() for _ in range(agents)]
+        self.on_event = None  # called with (agent, seq, message) for every event appended
 
     async def to_agent(self, agent: int, message: msg.Message) -> None:
         self._append(agent, message, msg.encode(message))
@@ -73,10 +74,19 @@ class HttpServerTransport(Transport):
         self.next_seq[agent] += 1
         self.logs[agent].append((seq, data))
         self.accounting.record(message, len(data))
+        if self.on_event is not None:
+            self.on_event(agent, seq, message)
         self.changed[agent].set()
 
+    def last_seq(self, agent: int) -> int:
+        """The number of the last event given to the agent's log (0: none yet)."""
+        return self.next_seq[agent] - 1
+
     def events_after(self, agent: int, after: int) -> list[tuple[int, bytes]]:
-        """The agent's events numbered above ``after`` (older ones are dropped: seen)."""
+        """The agent's events numbered above ``after`` (older ones are dropped: seen).
+
+        An ``after`` beyond the last event drops nothing that was not handed out."""
+        after = min(after, self.last_seq(agent))
         log = self.logs[agent]
         while log and log[0][0] <= after:
             log.pop(0)
@@ -151,13 +161,13 @@ class HttpAgentTransport(Transport):
                               f"{self.retries} retries")
 
     async def request(self, method: str, path: str, **kwargs) -> dict:
-        """One API call with bounded retries (connection errors and 5xx only)."""
+        """One API call with bounded retries (connection errors, 5xx and 429 only)."""
         headers = {**self.headers, "Content-Type": "application/json"}
         for attempt in range(self.retries + 1):
             try:
                 async with self.session.request(method, self.url + path, headers=headers,
                                                 **kwargs) as response:
-                    if response.status < 500:
+                    if response.status < 500 and response.status != 429:
                         payload = await response.json()
                         if response.status >= 400:
                             raise ApiError(response.status, payload)

@@ -1,0 +1,58 @@
+"""What the coordinator let each agent do: the events it sent (by number) and each epoch's
+cut, so that every message an agent sends can be checked against the event it answers.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from actorrl.runtime import messages as msg
+
+
+@dataclass(frozen=True)
+class Grant:
+    """One event that asks an agent for an answer: what it was and the time it allows."""
+
+    kind: type
+    epoch: int | None
+    until: float
+    upload: bool = False
+
+
+class Grants:
+    """Per agent: the answerable events sent, by number, and the cut of each epoch.
+
+    ``first_seq`` is the first event number of this coordinator process: an answer to an
+    older event (sent before a restart) cannot be checked against its event.
+    """
+
+    def __init__(self, agents: int, first_seq: int = 1) -> None:
+        self.first_seq = first_seq
+        self.events: list[dict[int, Grant]] = [{} for _ in range(agents)]
+        self.cuts: list[dict[int, float]] = [{} for _ in range(agents)]
+
+    def sent(self, agent: int, seq: int, message: msg.Message) -> None:
+        """Record event ``seq`` sent to ``agent`` (the transport's hook)."""
+        kind = type(message)
+        if kind is msg.Advance:
+            grant = Grant(kind, message.epoch, message.until, message.upload)
+        elif kind is msg.Pause:
+            grant = Grant(kind, message.epoch, message.until)
+        elif kind is msg.Finish:
+            grant = Grant(kind, None, message.until)
+        else:
+            return
+        self.events[agent][seq] = grant
+        if kind is msg.Pause or grant.upload:
+            self.cuts[agent][message.epoch] = message.until
+
+    def event(self, agent: int, seq: int) -> Grant | None:
+        return self.events[agent].get(seq)
+
+    def cut(self, agent: int, epoch: int) -> float | None:
+        """Where ``agent`` stopped epoch ``epoch`` (None: not known to this process)."""
+        return self.cuts[agent].get(epoch)
+
+    def from_before(self, seq: int) -> bool:
+        """True if event ``seq`` was sent by an earlier process of the coordinator."""
+        return seq < self.first_seq
