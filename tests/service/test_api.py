@@ -6,6 +6,7 @@ import asyncio
 import json
 
 import jsonschema
+import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
@@ -68,12 +69,16 @@ def counts_body(agent=0, epoch=0, reply_to=1, rows=((0, 1, 1, 2),), pairs=((0, 1
         (b"{not json", 400, "malformed JSON"),
         (json.dumps({"agent": 0}).encode(), 422, "invalid request"),
         (json.dumps(counts_body(rows=((0, 9, 1, 2),))).encode(), 422, "outside S = 6, A = 2"),
-        (json.dumps(counts_body(rows=((0, 1, 1, -2),), steps=-2)).encode(), 422, "steps must"),
-        (json.dumps(counts_body(rows=((0, 1, 1, 0),), steps=0)).encode(), 422, "counts are >= 1"),
-        (json.dumps(counts_body(steps=3)).encode(), 422, "steps = 3 but the transitions count 2"),
-        (json.dumps(counts_body(sums=(5.0,))).encode(), 422, "not in [0, 2]"),
-        (json.dumps(counts_body(pairs=((3, 0),))).encode(), 422, "has no transition"),
-        (json.dumps(counts_body(sums=())).encode(), 422, "1 pairs but 0 reward sums"),
+        (json.dumps(counts_body(rows=((0, 1, 1, -2),), steps=-2)).encode(), 422,
+         "Expected `int` >= 0"),
+        (json.dumps(counts_body(rows=((0, 1, 1, 0),), steps=0)).encode(), 422,
+         "Expected `int` >= 1"),
+        (json.dumps(counts_body(steps=3)).encode(), 409, "steps = 3 but the transitions count 2"),
+        (json.dumps(counts_body(sums=(5.0,))).encode(), 409, "not in [0, 2]"),
+        (json.dumps(counts_body(pairs=((3, 0),))).encode(), 409, "has no transition"),
+        (json.dumps(counts_body(sums=())).encode(), 409, "1 pairs but 0 reward sums"),
+        (json.dumps(counts_body(reply_to=7)).encode(), 409, "asks for no answer"),
+        (json.dumps({**counts_body(), "extra": 1}).encode(), 422, "unknown field"),
         (json.dumps(counts_body(epoch=5)).encode(), 409, "current epoch is 0"),
         (json.dumps(counts_body(agent=1)).encode(), 409, "has not joined"),
         (json.dumps({**counts_body(), "message": {"type": "Pause", "epoch": 0, "until": 1.0}}
@@ -102,14 +107,49 @@ async def test_oversized_bodies_get_413(service_client):
     assert state(service) == before
 
 
-async def test_uploads_are_idempotent(service_client):
-    service, client = service_client
+async def periodic_upload(client):
+    """A periodic run with both agents joined: agent 0's real upload of epoch 0 (as its
+    own core computes it) in an envelope answering the event that asks for it."""
+    from aiohttp.test_utils import TestClient, TestServer
+
+    from actorrl.runtime.agent import AgentCore
+    from actorrl.service.server import CoordinatorService
+
+    plan = small_plan(algorithm="periodic", period=40)
+    service = CoordinatorService(plan, TOKEN)
+    client = TestClient(TestServer(service.app()))
+    await client.start_server()
     await join(client)
-    first = await client.post("/v1/counts", json=counts_body(), headers=AUTH)
-    assert await first.json() == {"ok": True, "duplicate": False}
-    again = await client.post("/v1/counts", json=counts_body(), headers=AUTH)
-    assert await again.json() == {"ok": True, "duplicate": True}
-    assert len(service.transport.inbox) == 1
+    await join(client)
+    for _ in range(100):
+        events = await (await client.get("/v1/events?agent=0&timeout=1", headers=AUTH)).json()
+        asks = [e for e in events["events"] if e["message"]["type"] == "Advance"]
+        if asks:
+            break
+    seq, until = asks[0]["seq"], asks[0]["message"]["until"]
+    core = AgentCore(0, plan.environment(), plan.seed, plan.duration_kind, plan.speeds[0],
+                     plan.sigma, *plan.trigger(0), np.array(plan.checkpoints))
+    core.begin_epoch(0, service.coordinator.log.policies[0], np.zeros((6, 2), dtype=int))
+    core.advance(until)
+    counts = core.cut_and_take(until)[1]
+    return service, client, {"agent": 0, "reply_to": seq,
+                             "message": json.loads(msg.encode(counts))}
+
+
+async def test_uploads_are_idempotent():
+    service, client, upload = await periodic_upload(None)
+    try:
+        first = await client.post("/v1/counts", json=upload, headers=AUTH)
+        assert await first.json() == {"ok": True, "duplicate": False}
+        again = await client.post("/v1/counts", json=upload, headers=AUTH)
+        assert await again.json() == {"ok": True, "duplicate": True}
+        wrong = dict(upload, message={**upload["message"], "steps": 1,
+                                      "transitions": [[0, 0, 0, 1]], "pairs": [[0, 0]],
+                                      "reward_sums": [0.0]})
+        response = await client.post("/v1/counts", json=wrong, headers=AUTH)
+        assert response.status == 409 and "completed" in (await response.json())["error"]
+    finally:
+        await client.close()
 
 
 async def test_bad_queries_are_rejected(service_client):
@@ -118,6 +158,8 @@ async def test_bad_queries_are_rejected(service_client):
     for query in ("", "?agent=x", "?agent=5", "?agent=0&after=-1", "?agent=0&timeout=99"):
         response = await client.get("/v1/events" + query, headers=AUTH)
         assert response.status == 422, query
+    response = await client.get("/v1/events?agent=0&after=1", headers=AUTH)
+    assert response.status == 409  # no event yet
     response = await client.get("/v1/events?agent=1", headers=AUTH)
     assert response.status == 409
 
@@ -169,7 +211,7 @@ async def test_every_route_is_documented_and_responses_match_the_schemas(service
     response = await client.get("/v1/policy", headers=AUTH)
     check(await response.json(), "PolicyView")
     upload = await client.post("/v1/counts", json=counts_body(epoch=0, reply_to=99), headers=AUTH)
-    check(await upload.json(), "Ack")
+    check(await upload.json(), "Error")
     check(await (await client.get("/v1/status")).json(), "Error")
 
 
@@ -202,21 +244,12 @@ async def test_shutdown_closes_the_websockets():
     await client.close()
 
 
-async def test_one_upload_per_agent_and_epoch_whatever_event_it_answers(service_client):
-    service, client = service_client
-    await join(client)
-    await client.post("/v1/counts", json=counts_body(reply_to=1), headers=AUTH)
-    again = await client.post("/v1/counts", json=counts_body(reply_to=2), headers=AUTH)
-    assert (await again.json())["duplicate"] is True
-    assert len(service.transport.inbox) == 1
-
-
 async def test_a_rejected_request_does_not_touch_last_seen(service_client):
     service, client = service_client
     await join(client)
     seen = dict(service.last_seen)
     response = await client.post("/v1/counts", json=counts_body(steps=9), headers=AUTH)
-    assert response.status == 422
+    assert response.status == 409
     assert service.last_seen == seen
 
 
