@@ -36,6 +36,7 @@ from actorrl.service.store import StateStore
 
 MAX_BODY = 1 << 20
 RESTART_SEQ = 1_000_000_000  # event numbers of the n-th restart start at n * RESTART_SEQ
+QUERY_PARAMETERS = {"/v1/events": {"agent", "after", "timeout"}, "/v1/ws": {"agent", "after"}}
 
 
 class CoordinatorService:
@@ -111,7 +112,7 @@ class CoordinatorService:
     def app(self) -> web.Application:
         self._setup_checks()
         app = web.Application(client_max_size=MAX_BODY,
-                              middlewares=[self._errors, self._authenticate, self._limit_joins])
+                              middlewares=[self._errors, self._authenticate, self._admit])
         app.add_routes([
             web.post("/v1/join", self.join),
             web.get("/v1/ws", self.websocket),
@@ -168,7 +169,12 @@ class CoordinatorService:
             return response
 
     @web.middleware
-    async def _limit_joins(self, request: web.Request, handler):
+    async def _admit(self, request: web.Request, handler):
+        """Unknown query parameters are refused (422), join attempts rate-limited (429)."""
+        unknown = set(request.query) - QUERY_PARAMETERS.get(request.path, set())
+        if unknown:
+            raise api.Invalid(422, f"unknown query parameter(s) {', '.join(sorted(unknown))} "
+                                   f"for {request.path}: see /v1/openapi.json")
         if request.path == "/v1/join" and not self.join_limit.take():
             raise web.HTTPTooManyRequests(
                 text="too many join attempts: retry in a second", headers={"Retry-After": "1"})
@@ -288,7 +294,7 @@ class CoordinatorService:
     async def events(self, request: web.Request) -> web.Response:
         agent, after = self._agent_query(request)
         try:
-            timeout = float(request.query.get("timeout", "25"))
+            timeout = float(request.query.get("timeout", min(25.0, self.max_poll)))
         except ValueError:
             raise api.Invalid(422, "timeout must be a number of seconds") from None
         if not 0 <= timeout <= self.max_poll:
@@ -318,7 +324,7 @@ class CoordinatorService:
             raise api.Invalid(409, f"agent {agent} has not joined: POST /v1/join first")
         self._refuse_lost(agent)
         if getattr(message, "agent", agent) != agent:
-            raise api.Invalid(422, f"the envelope says agent {agent} but the message says "
+            raise api.Invalid(409, f"the envelope says agent {agent} but the message says "
                                    f"{message.agent}")
         context = api.Context(envelope.reply_to, self.grants, self.step_bounds,
                               self.coordinator.log)
@@ -412,12 +418,28 @@ def api_counters() -> dict[str, dict[str, int]]:
 
 
 def _decode(raw: bytes, kind):
+    """The request body as ``kind`` (JSON numbers like ``2.0`` count as integers, as in
+    JSON Schema)."""
     try:
         return msgspec.json.decode(raw, type=kind)
     except msgspec.ValidationError as exc:
-        raise api.Invalid(422, f"invalid request: {exc}") from None
+        try:
+            return msgspec.convert(_integral(msgspec.json.decode(raw)), kind)
+        except msgspec.ValidationError:
+            raise api.Invalid(422, f"invalid request: {exc}") from None
     except msgspec.DecodeError as exc:
         raise api.Invalid(400, f"malformed JSON: {exc}") from None
+
+
+def _integral(value):
+    """``value`` with every float that is a whole number made an int."""
+    if isinstance(value, float):
+        return int(value) if value.is_integer() else value
+    if isinstance(value, list):
+        return [_integral(item) for item in value]
+    if isinstance(value, dict):
+        return {key: _integral(item) for key, item in value.items()}
+    return value
 
 
 def _json(payload, status: int = 200) -> web.Response:
