@@ -5,8 +5,8 @@ from __future__ import annotations
 import asyncio
 import os
 import secrets
-import sqlite3
 import signal
+import sqlite3
 from pathlib import Path
 from typing import Annotated
 

@@ -475,3 +475,17 @@ def test_peer_argument_errors_exit_2(tmp_path: Path, peers: str, message: str) -
                                  "127.0.0.1:9000", "--peers", peers, "--token", "t"])
     assert result.exit_code == 2, result.output
     assert message in result.output
+
+
+@pytest.mark.parametrize("where", ["missing/dir/state.db", "a-directory", "not-a-database"])
+def test_serve_with_an_unusable_state_file_is_one_clear_error(tmp_path: Path, tiny: Path,
+                                                              where: str) -> None:
+    (tmp_path / "a-directory").mkdir()
+    (tmp_path / "not-a-database").write_text("plain text, not SQLite\n" * 100)
+    result = runner.invoke(app, ["serve", "-s", str(tiny), "--token", "t", "--port", "0",
+                                 "--state", str(tmp_path / where)])
+    assert result.exit_code == cli.USAGE_ERROR
+    assert result.exception is None or isinstance(result.exception, SystemExit)
+    lines = result.output.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("error: --state ")
+    assert "Traceback" not in result.output

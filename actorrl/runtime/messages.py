@@ -17,7 +17,6 @@ import msgspec
 import numba as nb
 import numpy as np
 
-
 MAX_INT = 2**53 - 1
 """The largest integer a message carries (JSON's safe integers): no count can overflow."""
 

@@ -330,7 +330,7 @@ def openapi(plan: RunPlan | None = None, max_poll: float = 60.0) -> dict:
         _bound_messages(components, plan)
     components["JoinRequest"]["properties"]["agent"] = {"anyOf": [agent_schema,
                                                                   {"type": "null"}]}
-    for path, kind in ROUTES.items():
+    for kind in ROUTES.values():
         components[f"{kind.__name__}Envelope"] = {
             "title": f"{kind.__name__}Envelope",
             "description": f"Agent `agent`'s {kind.__name__} message and the number of the "

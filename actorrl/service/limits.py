@@ -8,6 +8,8 @@ import logging
 import time
 from collections.abc import Iterator
 
+from aiohttp.http_exceptions import HttpProcessingError
+
 from actorrl.service.api import Invalid
 
 
@@ -56,7 +58,8 @@ class _BadRequestFilter(logging.Filter):
     lines (a bearer token among them): log one line naming the error class instead."""
 
     def filter(self, record: logging.LogRecord) -> bool:
-        if record.msg == "Error handling request from %s" and record.exc_info:
+        if record.msg == "Error handling request from %s" and record.exc_info and \
+                isinstance(record.exc_info[1], HttpProcessingError):
             error = record.exc_info[1]
             record.msg = "malformed HTTP request from %s refused (%s)"
             record.args = (*(record.args or ("?",))[:1], type(error).__name__)

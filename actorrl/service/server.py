@@ -16,7 +16,6 @@ import asyncio
 import contextlib
 import hmac
 import json
-import logging
 import time
 from collections import Counter
 from pathlib import Path
@@ -427,6 +426,8 @@ def _decode(raw: bytes, kind):
             return msgspec.convert(_integral(msgspec.json.decode(raw)), kind)
         except msgspec.ValidationError:
             raise api.Invalid(422, f"invalid request: {exc}") from None
+        except msgspec.DecodeError as bad:
+            raise api.Invalid(400, f"malformed JSON: {bad}") from None
     except msgspec.DecodeError as exc:
         raise api.Invalid(400, f"malformed JSON: {exc}") from None
 

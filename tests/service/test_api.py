@@ -137,7 +137,7 @@ async def periodic_upload(client):
 
 
 async def test_uploads_are_idempotent():
-    service, client, upload = await periodic_upload(None)
+    _service, client, upload = await periodic_upload(None)
     try:
         first = await client.post("/v1/counts", json=upload, headers=AUTH)
         assert await first.json() == {"ok": True, "duplicate": False}

@@ -88,7 +88,7 @@ def test_schemathesis_finds_nothing(served):
                 @settings(max_examples=CASES_PER_OPERATION, deadline=None, database=None,
                           suppress_health_check=list(HealthCheck))
                 @given(case=operation.as_strategy(generation_mode=mode))
-                def run(case):
+                def run(case, headers=headers):
                     cases.append(case)
                     case.call_and_validate(base_url=served.url, session=session,
                                            headers=headers, checks=checks, timeout=30)

@@ -90,7 +90,7 @@ async def test_mod_ucrl2_progress_must_list_the_agents_real_steps():
         for bad in (dict(times=times[:-1], pairs=pairs),  # lengths differ
                     dict(times=times[::-1], pairs=pairs),  # not monotone
                     dict(times=[t + 0.5 for t in times], pairs=pairs),  # not its times
-                    dict(times=times + [until + 1], pairs=pairs + [pairs[0]]),  # too many
+                    dict(times=[*times, until + 1], pairs=[*pairs, pairs[0]]),  # too many
                     dict(times=times, pairs=[[0, 1 - int(policy[0])]] * n)):  # not the policy
             body = envelope("Progress", seq, epoch=0, time=times[-1], **bad)
             response = await client.post("/v1/progress", json=body, headers=AUTH)
@@ -196,7 +196,7 @@ async def test_events_after_beyond_the_log_are_refused_and_the_log_is_kept():
 
 
 async def test_405_keeps_its_allow_header():
-    service, client = await serve(small_plan())
+    _service, client = await serve(small_plan())
     try:
         response = await client.post("/v1/status", headers=AUTH)
         assert response.status == 405
@@ -247,7 +247,7 @@ async def test_a_past_epochs_message_is_validated_not_acknowledged_unchecked():
 
 
 async def test_a_malformed_header_line_never_logs_the_token(caplog):
-    service, client = await serve(small_plan())
+    _service, client = await serve(small_plan())
     try:
         caplog.set_level(logging.DEBUG)
         reader, writer = await asyncio.open_connection(client.host, client.port)
