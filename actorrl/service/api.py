@@ -252,6 +252,7 @@ def check_against_run(message: msg.Message, plan: RunPlan, context: Context) -> 
         raise Invalid(409, f"event {context.reply_to} of agent {agent} does not ask for "
                            f"a {type(message).__name__} of epoch {epoch}")
     upper = plan.horizon if grant is None else grant.until
+    exact = grant is not None and context.grants.exact(epoch)
     if isinstance(message, msg.Counts):
         previous = 0.0 if epoch == 0 else context.grants.cut(agent, epoch - 1)
         if grant is not None and previous is not None:
@@ -263,15 +264,17 @@ def check_against_run(message: msg.Message, plan: RunPlan, context: Context) -> 
         return
     trigger = message.trigger if isinstance(message, msg.Progress) else message.time
     if trigger is not None:
-        _check_completion(steps, agent, trigger, lower, upper, "trigger")
+        _check_completion(steps, agent, trigger, lower, upper if exact else plan.horizon,
+                          "trigger")
         if message.time != trigger:
             raise Invalid(409, f"time {message.time} is not the trigger {trigger}")
-    elif grant is not None and message.time != steps.time_of(steps.steps_by(upper)):
+    elif exact and message.time != steps.time_of(steps.steps_by(upper)):
         raise Invalid(409, f"agent {agent} is at time "
                            f"{steps.time_of(steps.steps_by(upper))} after an advance to "
                            f"{upper}, not {message.time}")
     if isinstance(message, msg.Progress) and message.times is not None:
-        _check_step_list(message, context, steps, lower, upper, exact=grant is not None)
+        _check_step_list(message, context, steps, lower,
+                         upper if exact else plan.horizon, exact=exact)
 
 
 def _check_completion(steps: StepBound, agent: int, time: float, lower: float,

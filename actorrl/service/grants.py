@@ -23,11 +23,14 @@ class Grants:
     """Per agent: the answerable events sent, by number, and the cut of each epoch.
 
     ``first_seq`` is the first event number of this coordinator process: an answer to an
-    older event (sent before a restart) cannot be checked against its event.
+    older event (sent before a restart) cannot be checked against its event. In the epoch
+    a restarted coordinator resumed (``resumed``), agents may already be ahead of its new
+    advances: their positions are checked against bounds, not exactly.
     """
 
-    def __init__(self, agents: int, first_seq: int = 1) -> None:
+    def __init__(self, agents: int, first_seq: int = 1, resumed: int = -1) -> None:
         self.first_seq = first_seq
+        self.resumed = resumed
         self.events: list[dict[int, Grant]] = [{} for _ in range(agents)]
         self.cuts: list[dict[int, float]] = [{} for _ in range(agents)]
 
@@ -52,6 +55,10 @@ class Grants:
     def cut(self, agent: int, epoch: int) -> float | None:
         """Where ``agent`` stopped epoch ``epoch`` (None: not known to this process)."""
         return self.cuts[agent].get(epoch)
+
+    def exact(self, epoch: int) -> bool:
+        """True if this process saw every advance of ``epoch`` its agents answer."""
+        return epoch > self.resumed
 
     def from_before(self, seq: int) -> bool:
         """True if event ``seq`` was sent by an earlier process of the coordinator."""

@@ -135,7 +135,8 @@ class CoordinatorService:
         transport appends them), the agents' step bounds, the limits."""
         if getattr(self, "grants", None) is not None:
             return
-        self.grants = Grants(self.plan.agents, self.transport.next_seq[0])
+        resumed = self.resume["epoch"] if self.resume is not None else -1
+        self.grants = Grants(self.plan.agents, self.transport.next_seq[0], resumed)
         self.transport.on_event = self.grants.sent
         if self.resume is not None and self.resume.get("cut"):
             for agent, stop in self.resume["cut"].items():
