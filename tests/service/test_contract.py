@@ -73,6 +73,20 @@ def operations(url: str):
             if op.path != "/v1/ws"]
 
 
+def fuzz(url, operation, mode, headers, checks, session, cases):
+    """A hypothesis test of ``operation``: generated cases sent and checked."""
+
+    @settings(max_examples=CASES_PER_OPERATION, deadline=None, database=None,
+              suppress_health_check=list(HealthCheck))
+    @given(case=operation.as_strategy(generation_mode=mode))
+    def run(case):
+        cases.append(case)
+        case.call_and_validate(base_url=url, session=session, headers=headers, checks=checks,
+                               timeout=30)
+
+    return run
+
+
 def test_schemathesis_finds_nothing(served):
     """Every operation, valid and invalid requests, with and without the token: all of
     schemathesis's checks pass (no 5xx, responses as documented, schema-valid requests
@@ -84,17 +98,8 @@ def test_schemathesis_finds_nothing(served):
     for headers in (AUTH, {}):
         for mode in (GenerationMode.POSITIVE, GenerationMode.NEGATIVE):
             for operation in operations(served.url):
-
-                @settings(max_examples=CASES_PER_OPERATION, deadline=None, database=None,
-                          suppress_health_check=list(HealthCheck))
-                @given(case=operation.as_strategy(generation_mode=mode))
-                def run(case, headers=headers):
-                    cases.append(case)
-                    case.call_and_validate(base_url=served.url, session=session,
-                                           headers=headers, checks=checks, timeout=30)
-
                 try:
-                    run()
+                    fuzz(served.url, operation, mode, headers, checks, session, cases)()
                 except Unsatisfiable:  # nothing of it can be invalid: no parameters, no body
                     assert mode is GenerationMode.NEGATIVE and operation.method == "get"
                     assert operation.path in ("/v1/status", "/v1/policy", "/v1/metrics",

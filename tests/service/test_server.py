@@ -291,7 +291,9 @@ async def test_long_polls_and_websockets_per_agent_are_capped():
         response = await client.get("/v1/events?agent=0&timeout=3", headers=AUTH)
         assert response.status == 429 and "long polls" in (await response.json())["error"]
         for poll in polls:
-            assert (await poll).status == 200
+            answer = await poll
+            assert answer.status == 200
+            await answer.read()
         sockets = [await client.ws_connect("/v1/ws?agent=0", headers=AUTH)
                    for _ in range(service.sockets_per_agent)]
         with pytest.raises(WSServerHandshakeError) as refused:
