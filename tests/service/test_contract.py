@@ -21,7 +21,7 @@ from service_support import AUTH, TOKEN, small_plan
 from actorrl.runtime.simulation import simulate_actors
 from actorrl.service.server import CoordinatorService
 
-CASES_PER_OPERATION = 34  # 10 operations (6 with something to get wrong) x 2 x 2 > 1000
+CASES_PER_OPERATION = 45  # 6 operations with parameters or a body x 2 modes x 2 > 1000
 
 
 class ServedApp:
@@ -104,7 +104,7 @@ def test_schemathesis_finds_nothing(served):
                     assert mode is GenerationMode.NEGATIVE and operation.method == "get"
                     assert operation.path in ("/v1/status", "/v1/policy", "/v1/metrics",
                                               "/v1/openapi.json")
-    assert len(cases) >= 1000
+    assert len(cases) >= 1000, len(cases)
 
 
 EXPECTED: dict = {}
