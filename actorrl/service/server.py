@@ -6,9 +6,9 @@ wrong one; tokens are never logged) and validated completely before anything cha
 malformed JSON 400, content the served OpenAPI document excludes 422, conflicts with the
 run (its state, the event a message answers, the steps its agent can have made) 409,
 bodies over the cap 413, limits 429, each with a JSON error. Uploads are idempotent per
-(agent, epoch), and every message per (agent, answered event, kind). With a state file, each upload is
-persisted before it is acknowledged and the coordinator's state at every sync, so a
-killed coordinator restarted on the same file resumes and loses no acknowledged sample.
+(agent, epoch), and every message per (agent, answered event, kind). With a state file,
+each upload is persisted before it is acknowledged and the coordinator's state at every
+sync, so a killed coordinator restarted on the same file resumes and loses no acknowledged sample.
 """
 
 from __future__ import annotations
