@@ -6,6 +6,7 @@ import asyncio
 import os
 import secrets
 import signal
+import sqlite3
 from pathlib import Path
 from typing import Annotated
 
@@ -61,6 +62,9 @@ def serve(
         service = CoordinatorService(plan, secret, state, agent_timeout=agent_timeout)
     except ValueError as exc:
         fail(str(exc))
+    except (OSError, sqlite3.Error) as exc:
+        fail(f"--state {state}: cannot use it as the state file ({exc}); give the path of "
+             "a new or earlier state file in a writable directory")
 
     async def main() -> None:
         runner = web.AppRunner(service.app(), access_log=None, shutdown_timeout=5.0)

@@ -11,3 +11,8 @@ AUTH = {"Authorization": f"Bearer {TOKEN}"}
 
 def small_plan(agents=2, horizon=400.0, **extra):
     return plan_run(riverswim(6), agents=agents, horizon=horizon, seed=1, **extra)
+
+
+def as_agent(service, agent=0):
+    """The headers of the process holding agent ``agent``'s slot: the token and its key."""
+    return {**AUTH, "X-Agent-Key": service.keys[agent]}

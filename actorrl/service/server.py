@@ -8,11 +8,12 @@ and the events since, and continues the same trajectory.
 
 Every request is authenticated with the run's bearer token (401 without one, 403 for a
 wrong one; tokens are never logged) and validated completely before anything changes:
-malformed JSON 400, unacceptable content 422, conflicts with the run's state 409, bodies
-over the cap 413, each with a JSON error. Uploads are idempotent per (agent, epoch), and
-every message per (agent, answered event, kind). With a state file, each upload is
-persisted before it is acknowledged and the coordinator's state at every sync, so a
-killed coordinator restarted on the same file resumes and loses no acknowledged sample.
+malformed JSON 400, content the served OpenAPI document excludes 422, conflicts with the
+run (its state, the event a message answers, the steps its agent can have made) 409,
+bodies over the cap 413, limits 429, each with a JSON error. Uploads are idempotent per
+(agent, epoch), and every message per (agent, answered event, kind). With a state file,
+each upload is persisted before it is acknowledged and the coordinator's state at every
+sync, so a killed coordinator restarted on the same file resumes and loses no acknowledged sample.
 """
 
 from __future__ import annotations
@@ -38,6 +39,9 @@ from actorrl.runtime.plan import RunPlan
 from actorrl.runtime.transport.base import Accounting
 from actorrl.runtime.transport.http import Envelope, HttpServerTransport
 from actorrl.service import api, live
+from actorrl.service.bounds import agent_bounds
+from actorrl.service.grants import Grants
+from actorrl.service.limits import AgentSlots, RateLimit, quiet_bad_requests
 from actorrl.service.store import StateStore
 
 MAX_BODY = 1 << 20
@@ -45,10 +49,15 @@ AGENT_KEY = "X-Agent-Key"
 KILL_AFTER_CUT = "ACTORRL_FAULT_KILL_AFTER_CUT"  # an epoch: die once its cut is saved
 HOLD_SECONDS = 2.0  # a slot's holder is live while connected or heard from this recently
 RESTART_SEQ = 1_000_000_000  # event numbers of the n-th restart start at n * RESTART_SEQ
+QUERY_PARAMETERS = {"/v1/events": {"agent", "after", "timeout"}, "/v1/ws": {"agent", "after"}}
 
 
 class CoordinatorService:
     """One run's coordinator behind the HTTP API."""
+
+    max_poll = 60.0  # the longest long poll (seconds) a request may ask for
+    polls_per_agent = 4  # concurrent long polls of one agent
+    sockets_per_agent = 2  # concurrent WebSockets of one agent
 
     def __init__(self, plan: RunPlan, token: str, state: str | Path | None = None,
                  agent_timeout: float | None = None, hold_seconds: float = HOLD_SECONDS
@@ -66,7 +75,6 @@ class CoordinatorService:
         self.retired: dict[str, int] = {}  # keys of processes that were taken over
         self.positions: dict[int, msg.AgentState] = {}  # after each agent's last upload
         self.replacements: Counter = Counter()
-        self.polling: Counter = Counter()  # long polls in flight per agent
         self.once: set[tuple[int, int, str]] = set()  # (agent, epoch, kind) of one-offs
         self.last_seen: dict[int, float] = {}
         self.connected: set[int] = set()
@@ -128,8 +136,9 @@ class CoordinatorService:
 
     # -- the app ---------------------------------------------------------------------------
     def app(self) -> web.Application:
+        self._setup_checks()
         app = web.Application(client_max_size=MAX_BODY,
-                              middlewares=[self._errors, self._authenticate])
+                              middlewares=[self._errors, self._authenticate, self._admit])
         app.add_routes([
             web.post("/v1/join", self.join),
             web.get("/v1/ws", self.websocket),
@@ -149,6 +158,24 @@ class CoordinatorService:
             app.on_startup.append(self._resume_on_startup)
         return app
 
+    def _setup_checks(self) -> None:
+        """What every agent message is checked against: the events sent (recorded as the
+        transport appends them), the agents' step bounds, the limits."""
+        if getattr(self, "grants", None) is not None:
+            return
+        resumed = self.resume["epoch"] if self.resume is not None else -1
+        self.grants = Grants(self.plan.agents, self.transport.next_seq[0], resumed)
+        self.transport.on_event = self.grants.sent
+        if self.resume is not None and self.resume.get("cut"):
+            for agent, stop in self.resume["cut"].items():
+                self.grants.cuts[agent][self.resume["epoch"]] = stop
+        self.step_bounds = agent_bounds(self.plan)
+        self.polls = AgentSlots(self.plan.agents, self.polls_per_agent, "long polls")
+        self.socket_slots = AgentSlots(self.plan.agents, self.sockets_per_agent, "WebSockets")
+        self.join_limit = RateLimit(burst=max(16, 2 * self.plan.agents),
+                                    per_second=max(4.0, float(self.plan.agents)))
+        quiet_bad_requests()
+
     async def _resume_on_startup(self, app: web.Application) -> None:
         self._start()  # a restarted coordinator goes on at once; agents rejoin
 
@@ -163,7 +190,23 @@ class CoordinatorService:
                 raise
             reason = exc.text if exc.text and not exc.text.startswith(str(exc.status)) \
                 else exc.reason
-            return _error(exc.status, reason)
+            response = _error(exc.status, reason)
+            for name in ("Allow", "Retry-After"):
+                if name in exc.headers:
+                    response.headers[name] = exc.headers[name]
+            return response
+
+    @web.middleware
+    async def _admit(self, request: web.Request, handler):
+        """Unknown query parameters are refused (422), join attempts rate-limited (429)."""
+        unknown = set(request.query) - QUERY_PARAMETERS.get(request.path, set())
+        if unknown:
+            raise api.Invalid(422, f"unknown query parameter(s) {', '.join(sorted(unknown))} "
+                                   f"for {request.path}: see /v1/openapi.json")
+        if request.path == "/v1/join" and not self.join_limit.take():
+            raise web.HTTPTooManyRequests(
+                text="too many join attempts: retry in a second", headers={"Retry-After": "1"})
+        return await handler(request)
 
     @web.middleware
     async def _authenticate(self, request: web.Request, handler):
@@ -206,7 +249,7 @@ class CoordinatorService:
                                        "replace an agent whose process died, join with its "
                                        "id (actorrl agent --agent ID)")
             agent = free[0]
-            key = self._admit(agent)
+            key = self._give_slot(agent)
         else:
             agent = body.agent
             if not 0 <= agent < self.plan.agents:
@@ -215,7 +258,7 @@ class CoordinatorService:
             self._refuse_lost(agent)
             held = self.keys.get(agent)
             if held is None:
-                key = self._admit(agent)
+                key = self._give_slot(agent)
             elif given is not None and hmac.compare_digest(given, held):
                 key = held  # the same process, reconnecting
             elif given is not None and self.retired.get(given) == agent:
@@ -235,7 +278,7 @@ class CoordinatorService:
             self._start()
         return _json(api.JoinResponse(agent, self.plan, key, resume))
 
-    def _admit(self, agent: int) -> str:
+    def _give_slot(self, agent: int) -> str:
         """Give agent ``agent``'s slot to a new process (persisted before the answer)."""
         key = secrets.token_urlsafe(18)
         if self.store is not None:
@@ -247,7 +290,7 @@ class CoordinatorService:
     def _take_over(self, agent: int) -> tuple[str, msg.AgentState | None]:
         """A replacement for a silent agent: its position and the events since."""
         self.retired[self.keys[agent]] = agent
-        key = self._admit(agent)
+        key = self._give_slot(agent)
         self.replacements[agent] += 1
         resent = self.transport.replace(agent)
         control = self.transport.accounting.control_messages
@@ -256,22 +299,22 @@ class CoordinatorService:
 
     def _live(self, agent: int) -> bool:
         seen = self.last_seen.get(agent)
-        return (agent in self.connected or self.polling[agent] > 0
+        return (agent in self.connected or self.polls.used[agent] > 0
                 or (seen is not None and time.time() - seen < self.hold_seconds))
 
     def _contact(self, agent: int) -> str:
-        if agent in self.connected or self.polling[agent]:
+        if agent in self.connected or self.polls.used[agent]:
             return "connected"
         return f"last contact {time.time() - self.last_seen.get(agent, 0.0):.1f} s ago"
 
     def _check_key(self, request: web.Request, agent: int) -> None:
         """Only the process holding agent ``agent``'s slot may speak for it."""
+        if agent not in self.keys:
+            raise api.Invalid(409, f"agent {agent} has not joined: POST /v1/join first")
         given = request.headers.get(AGENT_KEY)
         if given is None:
             raise api.Invalid(401, f"missing agent key: send the key your join returned as "
                                    f"'{AGENT_KEY}: KEY'")
-        if agent not in self.keys:
-            raise api.Invalid(409, f"agent {agent} has not joined: POST /v1/join first")
         if not hmac.compare_digest(given, self.keys[agent]):
             if self.retired.get(given) == agent:
                 raise api.Invalid(409, f"agent {agent} was taken over by a replacement "
@@ -308,7 +351,14 @@ class CoordinatorService:
     async def websocket(self, request: web.Request) -> web.WebSocketResponse:
         agent, after = self._agent_query(request)
         ws = web.WebSocketResponse(heartbeat=20.0)
-        await ws.prepare(request)
+        if not ws.can_prepare(request).ok:
+            raise api.Invalid(400, "not a WebSocket upgrade: connect with a WebSocket client")
+        with self.socket_slots.hold(agent):
+            await ws.prepare(request)
+            return await self._serve_socket(ws, agent, after)
+
+    async def _serve_socket(self, ws: web.WebSocketResponse, agent: int,
+                            after: int) -> web.WebSocketResponse:
         sockets = self.sockets
         sockets.add(ws)
         self.connected.add(agent)
@@ -338,16 +388,14 @@ class CoordinatorService:
     async def events(self, request: web.Request) -> web.Response:
         agent, after = self._agent_query(request)
         try:
-            timeout = float(request.query.get("timeout", "25"))
+            timeout = float(request.query.get("timeout", min(25.0, self.max_poll)))
         except ValueError:
             raise api.Invalid(422, "timeout must be a number of seconds") from None
-        if not 0 <= timeout <= 60:
-            raise api.Invalid(422, f"timeout must be in [0, 60] seconds, got {timeout}")
-        self.polling[agent] += 1
-        try:
+        if not 0 <= timeout <= self.max_poll:
+            raise api.Invalid(422, f"timeout must be in [0, {self.max_poll:g}] seconds, got "
+                                   f"{timeout}")
+        with self.polls.hold(agent):
             await self.transport.wait_for_events(agent, after, timeout)
-        finally:
-            self.polling[agent] -= 1
         self._seen(agent)
         events = [{"seq": seq, "message": json.loads(data)}
                   for seq, data in self.transport.events_after(agent, after)]
@@ -364,14 +412,16 @@ class CoordinatorService:
             raise api.Invalid(422, f"/v1/{endpoint} takes a {expected.__name__} message, "
                                    f"not {type(message).__name__}")
         agent = envelope.agent
-        if not 0 <= agent < self.plan.agents:
+        if agent >= self.plan.agents:
             raise api.Invalid(422, f"agent must be in 0..{self.plan.agents - 1}, got {agent}")
         self._check_key(request, agent)
         self._refuse_lost(agent)
         if getattr(message, "agent", agent) != agent:
-            raise api.Invalid(422, f"the envelope says agent {agent} but the message says "
+            raise api.Invalid(409, f"the envelope says agent {agent} but the message says "
                                    f"{message.agent}")
-        api.check_message(message, self.plan, self.coordinator.epoch)  # raises: no change
+        context = api.Context(envelope.reply_to, self.grants, self.step_bounds,
+                              self.coordinator.log)
+        api.check_message(message, self.plan, self.coordinator.epoch, context)  # no change
         self._seen(agent)
         key = (agent, envelope.reply_to, message.KIND)
         if key in self.replies:
@@ -421,19 +471,20 @@ class CoordinatorService:
         c = self.coordinator
         lost = {entry["agent"] for entry in c.log.lost}
         agents = [api.AgentStatus(i, i in self.joined,
-                                  i in self.connected or self.polling[i] > 0,
+                                  i in self.connected or self.polls.used[i] > 0,
                                   self.last_seen.get(i), i in lost, self.replacements[i])
                   for i in range(self.plan.agents)]
         messages, size, control = self._totals()
         return _json(api.Metrics(len(c.log.times), dict(messages), dict(size), dict(control),
-                                 agents))
+                                 agents, api.RoundSeconds.of(self.round_seconds)))
 
     async def openapi(self, request: web.Request) -> web.Response:
-        return web.json_response(api.openapi())
+        return web.json_response(api.openapi(self.plan, max_poll=self.max_poll))
 
     # -- helpers ---------------------------------------------------------------------------
     def _position(self, counts: msg.Counts, state: msg.AgentState | None) -> msg.AgentState:
-        """Check an upload's position against what the service knows (raise 422)."""
+        """Check an upload's position against what the service knows (raise 422 if it is
+        missing, 409 if it does not follow from the agent's uploads)."""
         if state is None:
             raise api.Invalid(422, "an upload's envelope needs the agent's state after it "
                                    "(field 'state'): a replacement process resumes from it")
@@ -449,7 +500,7 @@ class CoordinatorService:
                 or not 0 <= state.ints[chunk.STATE] < self.plan.n_states
                 or state.triggers < 0 or state.wasted_steps < 0
                 or not all(map(math.isfinite, [*state.floats, *state.progress]))):
-            raise api.Invalid(422, f"the upload's agent state does not follow from agent "
+            raise api.Invalid(409, f"the upload's agent state does not follow from agent "
                                    f"{counts.agent}'s uploads (epoch {counts.epoch}, "
                                    f"{steps} steps in all)")
         return state
@@ -466,6 +517,10 @@ class CoordinatorService:
                                    ">= 0")
         self._check_key(request, agent)
         self._refuse_lost(agent)
+        last = self.transport.last_seq(agent)
+        if after > last:
+            raise api.Invalid(409, f"after = {after} but the last event of agent {agent} is "
+                                   f"{last}: pass the number of the last event you received")
         return agent, after
 
     def _refuse_lost(self, agent: int) -> None:
@@ -491,12 +546,30 @@ def api_counters() -> dict[str, dict[str, int]]:
 
 
 def _decode(raw: bytes, kind):
+    """The request body as ``kind`` (JSON numbers like ``2.0`` count as integers, as in
+    JSON Schema)."""
     try:
         return msgspec.json.decode(raw, type=kind)
     except msgspec.ValidationError as exc:
-        raise api.Invalid(422, f"invalid request: {exc}") from None
+        try:
+            return msgspec.convert(_integral(msgspec.json.decode(raw)), kind)
+        except msgspec.ValidationError:
+            raise api.Invalid(422, f"invalid request: {exc}") from None
+        except msgspec.DecodeError as bad:
+            raise api.Invalid(400, f"malformed JSON: {bad}") from None
     except msgspec.DecodeError as exc:
         raise api.Invalid(400, f"malformed JSON: {exc}") from None
+
+
+def _integral(value):
+    """``value`` with every float that is a whole number made an int."""
+    if isinstance(value, float):
+        return int(value) if value.is_integer() else value
+    if isinstance(value, list):
+        return [_integral(item) for item in value]
+    if isinstance(value, dict):
+        return {key: _integral(item) for key, item in value.items()}
+    return value
 
 
 def _json(payload, status: int = 200) -> web.Response:

@@ -6,10 +6,12 @@ import asyncio
 import json
 
 import jsonschema
+import msgspec
+import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
-from service_support import AUTH, TOKEN, small_plan
+from service_support import AUTH, TOKEN, as_agent, small_plan
 
 from actorrl.runtime import messages as msg
 from actorrl.service import live
@@ -20,11 +22,6 @@ async def join(client, agent=None):
     response = await client.post("/v1/join", json={"agent": agent}, headers=AUTH)
     assert response.status == 200, await response.text()
     return await response.json()
-
-
-def agent_auth(service, agent=0):
-    """The headers of the process holding agent ``agent``'s slot."""
-    return {**AUTH, "X-Agent-Key": service.keys[agent]}
 
 
 def state(service):
@@ -55,7 +52,7 @@ async def test_join_assigns_slots_and_refuses_a_full_fleet(service_client):
     assert service.task is not None
     response = await client.post("/v1/join", json={}, headers=AUTH)
     assert response.status == 409 and "full" in (await response.json())["error"]
-    rejoin = await client.post("/v1/join", json={"agent": 1}, headers=agent_auth(service, 1))
+    rejoin = await client.post("/v1/join", json={"agent": 1}, headers=as_agent(service, 1))
     assert (await rejoin.json())["agent"] == 1  # reconnecting with the agent's key is fine
     response = await client.post("/v1/join", json={"agent": 7}, headers=AUTH)
     assert response.status == 422
@@ -63,16 +60,10 @@ async def test_join_assigns_slots_and_refuses_a_full_fleet(service_client):
 
 def counts_body(agent=0, epoch=0, reply_to=1, rows=((0, 1, 1, 2),), pairs=((0, 1),),
                 sums=(1.0,), steps=2):
-    checkpoints = len(small_plan().checkpoints)
-    position = {"epoch": epoch, "ints": [1, steps, agent, 1, 0, 0],
-                "floats": [float(steps), 1.0, 0.0, float(steps), 1.0],
-                "progress": [0.0, float(steps), 1.0, 0.7], "regret": [0.0] * checkpoints,
-                "pseudo_regret": [0.0] * checkpoints, "triggers": 0, "wasted_steps": 0}
     return {"agent": agent, "reply_to": reply_to,
             "message": {"type": "Counts", "epoch": epoch, "agent": agent, "steps": steps,
                         "transitions": [list(r) for r in rows], "pairs": [list(p) for p in pairs],
-                        "reward_sums": list(sums)},
-            "state": position}
+                        "reward_sums": list(sums)}}
 
 
 @pytest.mark.parametrize(
@@ -81,12 +72,16 @@ def counts_body(agent=0, epoch=0, reply_to=1, rows=((0, 1, 1, 2),), pairs=((0, 1
         (b"{not json", 400, "malformed JSON"),
         (json.dumps({"agent": 0}).encode(), 422, "invalid request"),
         (json.dumps(counts_body(rows=((0, 9, 1, 2),))).encode(), 422, "outside S = 6, A = 2"),
-        (json.dumps(counts_body(rows=((0, 1, 1, -2),), steps=-2)).encode(), 422, "steps must"),
-        (json.dumps(counts_body(rows=((0, 1, 1, 0),), steps=0)).encode(), 422, "counts are >= 1"),
-        (json.dumps(counts_body(steps=3)).encode(), 422, "steps = 3 but the transitions count 2"),
-        (json.dumps(counts_body(sums=(5.0,))).encode(), 422, "not in [0, 2]"),
-        (json.dumps(counts_body(pairs=((3, 0),))).encode(), 422, "has no transition"),
-        (json.dumps(counts_body(sums=())).encode(), 422, "1 pairs but 0 reward sums"),
+        (json.dumps(counts_body(rows=((0, 1, 1, -2),), steps=-2)).encode(), 422,
+         "Expected `int` >= 0"),
+        (json.dumps(counts_body(rows=((0, 1, 1, 0),), steps=0)).encode(), 422,
+         "Expected `int` >= 1"),
+        (json.dumps(counts_body(steps=3)).encode(), 409, "steps = 3 but the transitions count 2"),
+        (json.dumps(counts_body(sums=(5.0,))).encode(), 409, "not in [0, 2]"),
+        (json.dumps(counts_body(pairs=((3, 0),))).encode(), 409, "has no transition"),
+        (json.dumps(counts_body(sums=())).encode(), 409, "1 pairs but 0 reward sums"),
+        (json.dumps(counts_body(reply_to=7)).encode(), 409, "asks for no answer"),
+        (json.dumps({**counts_body(), "extra": 1}).encode(), 422, "unknown field"),
         (json.dumps(counts_body(epoch=5)).encode(), 409, "current epoch is 0"),
         (json.dumps(counts_body(agent=1)).encode(), 409, "has not joined"),
         (json.dumps({**counts_body(), "message": {"type": "Pause", "epoch": 0, "until": 1.0}}
@@ -99,7 +94,7 @@ async def test_invalid_uploads_are_rejected_and_change_nothing(service_client, b
     await join(client)
     before = state(service)
     response = await client.post("/v1/counts", data=body,
-                                 headers={**agent_auth(service),
+                                 headers={**as_agent(service),
                                           "Content-Type": "application/json"})
     assert response.status == status
     payload = await response.json()
@@ -112,28 +107,67 @@ async def test_oversized_bodies_get_413(service_client):
     await join(client)
     before = state(service)
     response = await client.post("/v1/counts", data=b"x" * (2 << 20),
-                                 headers=agent_auth(service))
+                                 headers=as_agent(service))
     assert response.status == 413 and (await response.json())["status"] == 413
     assert state(service) == before
 
 
-async def test_uploads_are_idempotent(service_client):
-    service, client = service_client
+async def periodic_upload(client):
+    """A periodic run with both agents joined: agent 0's real upload of epoch 0 (as its
+    own core computes it) in an envelope answering the event that asks for it."""
+    from aiohttp.test_utils import TestClient, TestServer
+
+    from actorrl.runtime.agent import AgentCore
+    from actorrl.service.server import CoordinatorService
+
+    plan = small_plan(algorithm="periodic", period=40)
+    service = CoordinatorService(plan, TOKEN)
+    client = TestClient(TestServer(service.app()))
+    await client.start_server()
     await join(client)
-    first = await client.post("/v1/counts", json=counts_body(), headers=agent_auth(service))
-    assert await first.json() == {"ok": True, "duplicate": False}
-    again = await client.post("/v1/counts", json=counts_body(), headers=agent_auth(service))
-    assert await again.json() == {"ok": True, "duplicate": True}
-    assert len(service.transport.inbox) == 1
+    await join(client)
+    for _ in range(100):
+        events = await (await client.get("/v1/events?agent=0&timeout=1",
+                                         headers=as_agent(service))).json()
+        asks = [e for e in events["events"] if e["message"]["type"] == "Advance"]
+        if asks:
+            break
+    seq, until = asks[0]["seq"], asks[0]["message"]["until"]
+    core = AgentCore(0, plan.environment(), plan.seed, plan.duration_kind, plan.speeds[0],
+                     plan.sigma, *plan.trigger(0), np.array(plan.checkpoints), grid=plan.grid)
+    core.begin_epoch(0, service.coordinator.log.policies[0], np.zeros((6, 2), dtype=int))
+    core.advance(until)
+    counts = core.cut_and_take(until)[1]
+    return service, client, {"agent": 0, "reply_to": seq,
+                             "message": json.loads(msg.encode(counts)),
+                             "state": msgspec.to_builtins(core.checkpoint())}
+
+
+async def test_uploads_are_idempotent():
+    service, client, upload = await periodic_upload(None)
+    try:
+        first = await client.post("/v1/counts", json=upload, headers=as_agent(service))
+        assert await first.json() == {"ok": True, "duplicate": False}
+        again = await client.post("/v1/counts", json=upload, headers=as_agent(service))
+        assert await again.json() == {"ok": True, "duplicate": True}
+        wrong = dict(upload, message={**upload["message"], "steps": 1,
+                                      "transitions": [[0, 0, 0, 1]], "pairs": [[0, 0]],
+                                      "reward_sums": [0.0]})
+        response = await client.post("/v1/counts", json=wrong, headers=as_agent(service))
+        assert response.status == 409 and "completed" in (await response.json())["error"]
+    finally:
+        await client.close()
 
 
 async def test_bad_queries_are_rejected(service_client):
     service, client = service_client
     await join(client)
     for query in ("", "?agent=x", "?agent=5", "?agent=0&after=-1", "?agent=0&timeout=99"):
-        response = await client.get("/v1/events" + query, headers=agent_auth(service))
+        response = await client.get("/v1/events" + query, headers=as_agent(service))
         assert response.status == 422, query
-    response = await client.get("/v1/events?agent=1", headers=agent_auth(service))
+    response = await client.get("/v1/events?agent=0&after=1", headers=as_agent(service))
+    assert response.status == 409  # no event yet
+    response = await client.get("/v1/events?agent=1", headers=as_agent(service))
     assert response.status == 409
 
 
@@ -153,7 +187,7 @@ async def test_fuzzed_bodies_never_5xx_and_never_change_state(service_client, bo
         await join(client)
     before = state(service)
     response = await client.post(f"/v1/{endpoint}", data=json.dumps(body),
-                                 headers={**agent_auth(service),
+                                 headers={**as_agent(service),
                                           "Content-Type": "application/json"})
     assert response.status < 500
     if response.status != 200:
@@ -179,15 +213,15 @@ async def test_every_route_is_documented_and_responses_match_the_schemas(service
         response = await client.get(path, headers=AUTH)
         check(await response.json(), name)
     events = await (await client.get("/v1/events?agent=0&timeout=2",
-                                     headers=agent_auth(service))).json()
+                                     headers=as_agent(service))).json()
     check(events, "EventList")
     for event in events["events"]:
         check(event, "Event")
     response = await client.get("/v1/policy", headers=AUTH)
     check(await response.json(), "PolicyView")
     upload = await client.post("/v1/counts", json=counts_body(epoch=0, reply_to=99),
-                               headers=agent_auth(service))
-    check(await upload.json(), "Ack")
+                               headers=as_agent(service))
+    check(await upload.json(), "Error")
     check(await (await client.get("/v1/status")).json(), "Error")
 
 
@@ -212,7 +246,7 @@ async def test_shutdown_closes_the_websockets():
     client = TestClient(TestServer(service.app()))
     await client.start_server()
     await join(client)
-    ws = await client.ws_connect("/v1/ws?agent=0", headers=agent_auth(service))
+    ws = await client.ws_connect("/v1/ws?agent=0", headers=as_agent(service))
     await service.close()  # what `serve` does before the runner's cleanup
     frame = await ws.receive()
     assert frame.type in (WSMsgType.CLOSE, WSMsgType.CLOSED)
@@ -220,23 +254,12 @@ async def test_shutdown_closes_the_websockets():
     await client.close()
 
 
-async def test_one_upload_per_agent_and_epoch_whatever_event_it_answers(service_client):
-    service, client = service_client
-    await join(client)
-    await client.post("/v1/counts", json=counts_body(reply_to=1), headers=agent_auth(service))
-    again = await client.post("/v1/counts", json=counts_body(reply_to=2),
-                              headers=agent_auth(service))
-    assert (await again.json())["duplicate"] is True
-    assert len(service.transport.inbox) == 1
-
-
 async def test_a_rejected_request_does_not_touch_last_seen(service_client):
     service, client = service_client
     await join(client)
     seen = dict(service.last_seen)
-    response = await client.post("/v1/counts", json=counts_body(steps=9),
-                                 headers=agent_auth(service))
-    assert response.status == 422
+    response = await client.post("/v1/counts", json=counts_body(steps=9), headers=as_agent(service))
+    assert response.status == 409
     assert service.last_seen == seen
 
 

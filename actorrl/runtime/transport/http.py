@@ -26,20 +26,20 @@ ENDPOINTS = {msg.Progress: "progress", msg.SyncRequest: "sync", msg.Counts: "cou
              msg.Report: "report"}
 
 
-class Envelope(msgspec.Struct, frozen=True):
+class Envelope(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
     """An agent's message and the event it answers; an upload (:class:`Counts`) carries
     the agent's position after it (``state``), from which a replacement process goes on."""
 
-    agent: int
-    reply_to: int
+    agent: msg.Index
+    reply_to: msg.Index
     message: msg.AnyMessage
     state: msg.AgentState | None = None
 
 
-class Event(msgspec.Struct, frozen=True):
+class Event(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
     """Event ``seq`` of an agent's log."""
 
-    seq: int
+    seq: msg.Index
     message: msg.AnyMessage
 
 
@@ -54,6 +54,7 @@ class HttpServerTransport(Transport):
         self.changed = [asyncio.Event() for _ in range(agents)]
         # per agent, the events sent since its last upload that a replacement needs
         self.replay: list[list[msg.Message]] = [[] for _ in range(agents)]
+        self.on_event = None  # called with (agent, seq, message) for every event appended
 
     async def to_agent(self, agent: int, message: msg.Message) -> None:
         self._append(agent, message, msg.encode(message))
@@ -73,15 +74,18 @@ class HttpServerTransport(Transport):
         raise NotImplementedError("agents POST their messages over HTTP")
 
     def _append(self, agent: int, message: msg.Message, data: bytes) -> None:
-        self._log(agent, data)
+        seq = self._log(agent, data)
         self.accounting.record(message, len(data))
         self._remember(agent, message)
+        if self.on_event is not None:
+            self.on_event(agent, seq, message)
 
-    def _log(self, agent: int, data: bytes) -> None:
+    def _log(self, agent: int, data: bytes) -> int:
         seq = self.next_seq[agent]
         self.next_seq[agent] += 1
         self.logs[agent].append((seq, data))
         self.changed[agent].set()
+        return seq
 
     def _remember(self, agent: int, message: msg.Message) -> None:
         """Keep what a replacement of ``agent`` needs: the epoch's policy, the latest
@@ -111,11 +115,20 @@ class HttpServerTransport(Transport):
             position = next(i for i, m in enumerate(replay) if m in ends)
             replay.insert(position, window)
         for message in replay:
-            self._log(agent, msg.encode(message))
+            seq = self._log(agent, msg.encode(message))
+            if self.on_event is not None:
+                self.on_event(agent, seq, message)
         return len(replay)
 
+    def last_seq(self, agent: int) -> int:
+        """The number of the last event given to the agent's log (0: none yet)."""
+        return self.next_seq[agent] - 1
+
     def events_after(self, agent: int, after: int) -> list[tuple[int, bytes]]:
-        """The agent's events numbered above ``after`` (older ones are dropped: seen)."""
+        """The agent's events numbered above ``after`` (older ones are dropped: seen).
+
+        An ``after`` beyond the last event drops nothing that was not handed out."""
+        after = min(after, self.last_seq(agent))
         log = self.logs[agent]
         while log and log[0][0] <= after:
             log.pop(0)
@@ -202,13 +215,13 @@ class HttpAgentTransport(Transport):
                               f"{self.retries} retries")
 
     async def request(self, method: str, path: str, **kwargs) -> dict:
-        """One API call with bounded retries (connection errors and 5xx only)."""
+        """One API call with bounded retries (connection errors, 5xx and 429 only)."""
         headers = {**self.headers, "Content-Type": "application/json"}
         for attempt in range(self.retries + 1):
             try:
                 async with self.session.request(method, self.url + path, headers=headers,
                                                 **kwargs) as response:
-                    if response.status < 500:
+                    if response.status < 500 and response.status != 429:
                         payload = await response.json()
                         if response.status >= 400:
                             raise ApiError(response.status, payload)
