@@ -44,7 +44,7 @@ class GridOverflow(ValueError):
     """The exact tick grid of a run's speeds and times does not fit in 64-bit times."""
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, slots=True)
 class TimeGrid:
     """``per_unit`` ticks per unit of simulated time (``exact``), or float time."""
 
@@ -60,11 +60,14 @@ class TimeGrid:
         """The tick of a time on the grid: a time the run was given, or one sent as
         ``k / per_unit`` (exact below :data:`MAX_TICKS`)."""
         if not self.exact:
-            return float(t)
+            return t
         d = self.per_unit
-        k = round(t * d)
+        k = t * d
+        if k.is_integer() and k / d == t:  # the usual case: the product is exact
+            return k
+        k = round(k)  # off by at most one tick: then k - 1 or k + 1
         for candidate in (k, k - 1, k + 1):
-            if candidate / d == t:
+            if float(candidate) / d == t:
                 return float(candidate)
         raise ValueError(f"time {t!r} is not on this run's grid of 1/{d} time units")
 
@@ -90,7 +93,7 @@ class TimeGrid:
 
     def time(self, ticks: float) -> float:
         """Simulated time of a tick, as a float (the nearest float to ``k / per_unit``)."""
-        return ticks / self.per_unit if self.exact else float(ticks)
+        return ticks / self.per_unit if self.exact else ticks
 
     def times(self, ticks) -> np.ndarray:
         """:meth:`time` of an array of ticks."""
