@@ -16,7 +16,7 @@ from hypothesis import strategies as st
 from hypothesis.errors import Unsatisfiable
 from schemathesis import GenerationMode
 from schemathesis.checks import CHECKS, load_all_checks
-from service_support import AUTH, TOKEN, small_plan
+from service_support import AUTH, TOKEN, as_agent, small_plan
 
 from actorrl.runtime.simulation import simulate_actors
 from actorrl.service.server import CoordinatorService
@@ -192,10 +192,14 @@ async def test_a_fleet_under_malformed_messages_ends_as_the_undisturbed_run(make
         async def inject():
             statuses = []
             while not service.done.is_set():
+                if len(service.keys) < plan.agents:  # sent by the agents' own processes
+                    await asyncio.sleep(0.005)
+                    continue
                 for make in makers:
                     seqs = [service.transport.last_seq(i) for i in range(plan.agents)]
                     path, body = make(service.coordinator.epoch, seqs)
-                    response = await client.post(path, json=body, headers=AUTH)
+                    response = await client.post(path, json=body,
+                                                 headers=as_agent(service, body["agent"]))
                     statuses.append((response.status, await response.text()))
                 await asyncio.sleep(0)
             return statuses
