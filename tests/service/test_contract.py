@@ -81,8 +81,9 @@ def fuzz(url, operation, mode, headers, checks, session, cases):
     @given(case=operation.as_strategy(generation_mode=mode))
     def run(case):
         cases.append(case)
-        case.call_and_validate(base_url=url, session=session, headers=headers, checks=checks,
-                               timeout=30)
+        # a copy: schemathesis adds its own headers to the dict it is given
+        case.call_and_validate(base_url=url, session=session, headers=dict(headers),
+                               checks=checks, timeout=30)
 
     return run
 
