@@ -178,7 +178,9 @@ async def test_agent_requests_need_the_slots_key(served):
         body = {"agent": 0, "reply_to": 1,
                 "message": {"type": "SyncRequest", "epoch": 0, "agent": 0, "time": 0.5}}
         async with session.post(f"{url}/v1/sync", json=body, headers=headers) as r:
-            assert r.status == (status if status != 200 else 200), await r.text()
+            # with the right key the request gets past identity to the run's own checks
+            assert r.status == (status if status != 200 else 409), await r.text()
+            assert text in (await r.json())["error"]
     assert service.coordinator.total == 0
 
 
