@@ -1,18 +1,21 @@
 """A gossip peer process over HTTP: dist-UCRL with no server, across real processes.
 
-Each process is one :class:`~actorrl.runtime.gossip.Peer` (the same flooding, merging and
+Each process is one :class:`~actorrl.runtime.gossip.Peer` (the same cutting, merging and
 synchronising code as the simulated gossip mode) stepping its environment on the wall
-clock. Neighbours exchange the peer messages by POSTing them to ``/v1/gossip``; a peer
-floods a ``Done`` message once its steps reach the horizon, and leaves when every peer is
-done and no sync is in flight. In wall-clock time a pause lands when its message
-arrives, so runs are not bit-reproducible, but every peer holds the same policy and
-statistics after every round.
+clock, with a :class:`~actorrl.service.peer_protocol.Ledger` that fixes every epoch's
+pause exactly where the simulated gossip mode puts it and checks every message before it
+touches any state. Neighbours POST the messages to ``/v1/gossip``, each post signed with
+the key of its link (an HMAC of the body), so a post is bound to the link it arrives on.
+A run ends exactly as ``simulate(..., mode="gossip")`` with zero latency: the same
+policies, pooled counts, steps, triggers and regret at every peer.
 """
 
 from __future__ import annotations
 
 import asyncio
+import hashlib
 import hmac
+import time
 
 import aiohttp
 import msgspec
@@ -21,81 +24,78 @@ from aiohttp import web
 
 from actorrl.runtime import messages as msg
 from actorrl.runtime.clock import WallClock
-from actorrl.runtime.gossip import FLOOD, Aggregate, Peer, _digest
+from actorrl.runtime.gossip import FLOOD, Peer, _digest
 from actorrl.runtime.plan import RunPlan
-from actorrl.service.api import Invalid, check_counts, check_time
+from actorrl.service.api import Invalid
+from actorrl.service.peer_protocol import GossipMessage, Ledger
 
-
-class Done(msg.Message, frozen=True):
-    """A peer's steps reached the horizon (flooded once)."""
-
-    KIND = "done"
-    agent: int
-
-
-class GossipPost(msgspec.Struct, frozen=True):
-    sender: int
-    message: msg.SyncRequest | msg.Counts | Aggregate | Done
+SENDER_HEADER = "X-Gossip-From"
+SIGNATURE_HEADER = "X-Gossip-Signature"
+_decoder = msgspec.json.Decoder(GossipMessage)
 
 
 class PeerError(RuntimeError):
     """A neighbour refused this peer's messages or could not be reached."""
 
 
-def check_gossip(message: msg.Message, plan: RunPlan) -> None:
-    """Semantic checks of a flooded message against the run (raise :class:`Invalid`)."""
-    if isinstance(message, Aggregate):
-        raise Invalid(422, "HTTP peers flood: spanning-tree aggregates are not accepted")
-    if not 0 <= message.agent < plan.agents:
-        raise Invalid(422, f"agent {message.agent} is outside 0..{plan.agents - 1}")
-    if isinstance(message, msg.SyncRequest | msg.Counts) and message.epoch < 0:
-        raise Invalid(422, f"epoch must be >= 0, got {message.epoch}")
-    if isinstance(message, msg.SyncRequest):
-        check_time(message.time, plan.horizon)
-    elif isinstance(message, msg.Counts):
-        check_counts(message, plan.n_states, plan.n_actions)
+def link_key(token: str, sender: int, receiver: int) -> bytes:
+    """The secret of the directed link ``sender -> receiver``, derived from the token."""
+    return hmac.new(token.encode(), f"actorrl gossip link {sender}->{receiver}".encode(),
+                    hashlib.sha256).digest()
+
+
+def sign(key: bytes, body: bytes) -> str:
+    """The signature of a post's body on a link (hex HMAC-SHA256)."""
+    return hmac.new(key, body, hashlib.sha256).hexdigest()
+
+
+def encode(message: msg.Message) -> bytes:
+    return msgspec.json.encode(message, enc_hook=msg.encode_hook)
 
 
 def _error(status: int, text: str) -> web.Response:
     return web.json_response({"error": text, "status": status}, status=status)
 
 
-def peer_app(peer: Peer, plan: RunPlan, neighbors: dict[int, str], token: str,
-             inbox: asyncio.Queue) -> web.Application:
-    """The peer's HTTP face: ``POST /v1/gossip`` from its neighbours (queued on ``inbox``
-    once checked) and ``GET /v1/status``; both need the fleet's bearer token."""
+def peer_app(ledger: Ledger, neighbors: dict[int, str], token: str) -> web.Application:
+    """The peer's HTTP face: ``POST /v1/gossip`` from its neighbours (signed per link,
+    checked, then applied) and ``GET /v1/status`` (bearer token)."""
+    peer = ledger.peer
+    keys = {v: link_key(token, v, peer.index) for v in neighbors}
 
-    def refusal(request: web.Request) -> web.Response | None:
+    async def receive(request: web.Request) -> web.Response:
+        sender_text = request.headers.get(SENDER_HEADER)
+        signature = request.headers.get(SIGNATURE_HEADER)
+        if sender_text is None or signature is None:
+            return _error(401, f"a gossip post needs the {SENDER_HEADER} and "
+                               f"{SIGNATURE_HEADER} headers (the link's HMAC of the body)")
+        if not sender_text.isdigit() or int(sender_text) not in keys:
+            return _error(403, f"{sender_text!r} is not a neighbour of peer {peer.index}: "
+                               "give both peers each other in --peers")
+        sender = int(sender_text)
+        body = await request.read()
+        if not hmac.compare_digest(signature, sign(keys[sender], body)):
+            return _error(403, f"wrong signature for the link {sender} -> {peer.index}: "
+                               "is the token the fleet's?")
+        try:
+            message = _decoder.decode(body)
+        except msgspec.ValidationError as exc:
+            return _error(422, f"invalid gossip message: {exc}")
+        except msgspec.DecodeError as exc:
+            return _error(400, f"malformed JSON: {exc}")
+        try:
+            new = ledger.accept(sender, message)
+        except Invalid as exc:
+            return _error(exc.status, str(exc))
+        return web.json_response({"ok": True, "duplicate": not new})
+
+    async def status(request: web.Request) -> web.Response:
         header = request.headers.get("Authorization", "")
         if not header.startswith("Bearer "):
             return _error(401, "missing bearer token")
         if not hmac.compare_digest(header[7:].encode(), token.encode()):
             return _error(403, "wrong bearer token")
-        return None
-
-    async def receive(request: web.Request) -> web.Response:
-        if (refused := refusal(request)) is not None:
-            return refused
-        try:
-            post = msgspec.json.decode(await request.read(), type=GossipPost)
-        except msgspec.ValidationError as exc:
-            return _error(422, f"invalid gossip message: {exc}")
-        except msgspec.DecodeError as exc:
-            return _error(400, f"malformed JSON: {exc}")
-        if post.sender not in neighbors:
-            return _error(409, f"peer {post.sender} is not a neighbour of peer {peer.index}: "
-                               "give both peers each other in --peers")
-        try:
-            check_gossip(post.message, plan)
-        except Invalid as exc:
-            return _error(exc.status, str(exc))
-        inbox.put_nowait((post.sender, post.message))
-        return web.json_response({"ok": True})
-
-    async def status(request: web.Request) -> web.Response:
-        if (refused := refusal(request)) is not None:
-            return refused
-        return web.json_response({"peer": peer.index, "epoch": peer.epoch,
+        return web.json_response({"peer": peer.index, "epoch": ledger.epoch,
                                   "rounds": len(peer.policies), "digest": _digest(peer)})
 
     app = web.Application(client_max_size=1 << 20)
@@ -104,46 +104,57 @@ def peer_app(peer: Peer, plan: RunPlan, neighbors: dict[int, str], token: str,
 
 
 def make_peer(plan: RunPlan, index: int, neighbors: dict[int, str]) -> Peer:
-    """Peer ``index`` of the run, flooding to ``neighbors``."""
+    """Peer ``index`` of the run, flooding to ``neighbors``, with its first policy."""
     scale, share = plan.trigger(index)
-    return Peer(index, plan.environment(), plan.seed, plan.duration_kind, plan.speeds[index],
-                plan.sigma, scale, share, np.array(plan.checkpoints),
+    peer = Peer(index, plan.environment(), plan.seed, plan.duration_kind,
+                plan.speeds[index], plan.sigma, scale, share, np.array(plan.checkpoints),
                 neighbors=tuple(sorted(neighbors)), parent=-1, children=[],
                 agents=plan.agents, broadcast=FLOOD,
                 max_evi_iterations=plan.max_evi_iterations)
+    peer.synchronize()
+    peer._new_epoch(peer.epoch)
+    return peer
 
 
 async def run_peer(plan: RunPlan, index: int, listen: tuple[str, int],
                    neighbors: dict[int, str], token: str, seconds_per_unit: float,
-                   tick: float = 0.002) -> dict:
-    """Serve as peer ``index`` until the whole fleet is done; returns a summary.
+                   tick: float = 0.002, patience: float = 60.0) -> dict:
+    """Serve as peer ``index`` until the run is over; returns a summary.
 
-    Raises :class:`PeerError` when a neighbour refuses its messages or stays unreachable.
+    Raises :class:`PeerError` when a neighbour refuses its messages, stays unreachable,
+    or answers "too early" for ``patience`` seconds.
     """
     peer = make_peer(plan, index, neighbors)
-    inbox: asyncio.Queue[tuple[int, msg.Message]] = asyncio.Queue()
-    app = peer_app(peer, plan, neighbors, token, inbox)
-    runner = web.AppRunner(app, access_log=None)
+    ledger = Ledger(plan, peer)
+    runner = web.AppRunner(peer_app(ledger, neighbors, token), access_log=None)
     await runner.setup()
     await web.TCPSite(runner, *listen).start()
-    session = aiohttp.ClientSession(headers={"Authorization": f"Bearer {token}"})
+    session = aiohttp.ClientSession()
+    keys = {v: link_key(token, index, v) for v in neighbors}
     sends: set[asyncio.Task] = set()
+    failures: list[BaseException] = []
 
     async def post(dst: int, message: msg.Message) -> None:
-        body = msgspec.json.encode(GossipPost(index, message), enc_hook=msg.encode_hook)
-        for attempt in range(200):  # neighbours may still be starting
+        body = encode(message)
+        headers = {SENDER_HEADER: str(index), SIGNATURE_HEADER: sign(keys[dst], body)}
+        url = f"{neighbors[dst]}/v1/gossip"
+        attempt, deadline = 0, time.monotonic() + patience
+        while attempt < 200:
             try:
-                async with session.post(f"{neighbors[dst]}/v1/gossip", data=body) as reply:
+                async with session.post(url, data=body, headers=headers) as reply:
                     if reply.status == 200:
                         return
-                    raise PeerError(f"peer {dst} at {neighbors[dst]} refused a message: "
-                                    f"{await reply.text()}")
+                    if reply.status != 425 or time.monotonic() > deadline:
+                        raise PeerError(f"peer {dst} at {neighbors[dst]} refused a message: "
+                                        f"{await reply.text()}")
+                await asyncio.sleep(tick)  # 425: it has not fixed the pause yet
             except (aiohttp.ClientConnectionError, OSError):
+                if ledger.over:
+                    return  # a neighbour that left had everything: the run was over
                 await asyncio.sleep(min(1.0, 0.01 * 2**attempt))
+                attempt += 1
         raise PeerError(f"peer {dst} at {neighbors[dst]} is unreachable: is it running, "
                         "and is its address in --peers right?")
-
-    failures: list[BaseException] = []
 
     def sent(task: asyncio.Task) -> None:
         sends.discard(task)
@@ -157,47 +168,23 @@ async def run_peer(plan: RunPlan, index: int, listen: tuple[str, int],
             task.add_done_callback(sent)
         peer.outbox.clear()
 
-    done: set[int] = set()
-    later: list[tuple[int, msg.Message]] = []  # traffic of epochs this peer has not reached
     clock = WallClock(seconds_per_unit)
-    peer.synchronize()
-    peer._new_epoch(peer.epoch)
-    finished_steps = False
     try:
         while True:
             if failures:
                 raise failures[0]
-            now = min(plan.horizon, clock.now)
-            if peer.stop is None and not finished_steps:
-                peer.advance(now)
-                if peer.trigger_time is not None and peer.trigger_time < plan.horizon:
-                    peer.emit_trigger(peer.trigger_time)
-                elif now >= plan.horizon:
-                    finished_steps = True
-                    done.add(index)
-                    for v in neighbors:
-                        peer.outbox.append((v, Done(index)))
-            pending, later = later, []
-            while not inbox.empty():
-                pending.append(inbox.get_nowait())
-            for sender, message in pending:
-                if isinstance(message, Done):
-                    if message.agent not in done:
-                        done.add(message.agent)
-                        peer.outbox.extend((v, message) for v in neighbors if v != sender)
-                elif message.epoch > peer.epoch:
-                    later.append((sender, message))
-                elif message.epoch == peer.epoch:
-                    peer.receive(sender, message, max(float(peer.floats[0]), now))
+            ledger.step(clock.now)
             flush()
-            if peer.stop is not None and peer.synced:
-                peer.synchronize()
-                peer._new_epoch(peer.epoch)
-                continue
-            if len(done) == plan.agents and peer.stop is None and not later:
+            if ledger.over:
                 break
+            if peer.synced:
+                ledger.next_epoch()
+                continue
             await asyncio.sleep(tick)
-        await asyncio.gather(*sends)
+        while sends:  # deliver what is still in flight (forwarded reports of the end)
+            await asyncio.wait(set(sends))
+            if failures:
+                raise failures[0]
         report = peer.finish()
     finally:
         for task in sends:
@@ -205,4 +192,6 @@ async def run_peer(plan: RunPlan, index: int, listen: tuple[str, int],
         await session.close()
         await runner.cleanup()
     return {"peer": index, "rounds": len(peer.policies), "steps": report.steps,
-            "regret": report.regret[-1], "digest": _digest(peer)}
+            "triggers": report.triggers, "regret": report.regret[-1],
+            "regret_curve": report.regret, "pseudo_regret": report.pseudo_regret,
+            "sync_times": ledger.sync_times, "digest": _digest(peer)}

@@ -1,102 +1,238 @@
-"""A gossip peer's HTTP face: authentication, and bad posts refused before any state change."""
+"""A gossip peer's HTTP face: posts are signed per link, and every bad post is refused
+with a clear 4xx before it changes anything."""
 
 from __future__ import annotations
-
-import asyncio
 
 import pytest
 from aiohttp.test_utils import TestClient, TestServer
 from service_support import AUTH, TOKEN, small_plan
 
 from actorrl.runtime import messages as msg
-from actorrl.service.peer import Done, GossipPost, check_gossip, make_peer, peer_app, run_peer
+from actorrl.runtime.gossip import _digest
+from actorrl.service.api import Invalid
+from actorrl.service.peer import (
+    SENDER_HEADER,
+    SIGNATURE_HEADER,
+    encode,
+    link_key,
+    make_peer,
+    peer_app,
+    sign,
+)
+from actorrl.service.peer_protocol import Ledger, Reached
 
-NEIGHBOURS = {1: "http://127.0.0.1:1", 2: "http://127.0.0.1:2"}
+GRAPH = {0: [1, 2], 1: [0, 2], 2: [0, 1]}
+
+
+def ledgers(plan, graph=GRAPH):
+    urls = {i: {j: f"http://127.0.0.1:{9000 + j}" for j in graph[i]} for i in graph}
+    return [Ledger(plan, make_peer(plan, i, urls[i])) for i in range(plan.agents)]
+
+
+def exchange(fleet, until=lambda fleet: False) -> None:
+    """Run the peers' protocol in memory (every peer's clock at the horizon) until
+    ``until(fleet)`` or until nothing is in flight."""
+    pending: list[tuple[int, int, msg.Message]] = []
+    while not until(fleet):
+        for ledger in fleet:
+            if not ledger.over:
+                ledger.step(ledger.horizon)
+            pending += [(ledger.peer.index, dst, m) for dst, m in ledger.peer.outbox]
+            ledger.peer.outbox.clear()
+            if ledger.peer.synced and not ledger.over:
+                ledger.next_epoch()
+        if not pending:
+            return
+        retry = []
+        for src, dst, message in pending:
+            try:
+                fleet[dst].accept(src, message)
+            except Invalid as exc:
+                assert exc.status == 425, exc
+                retry.append((src, dst, message))
+        pending = retry
+
+
+def paused(fleet) -> bool:
+    """Peer 0 has fixed epoch 1's pause (at tau), peer 1 has not sent its counts yet."""
+    zero = fleet[0]
+    return zero.epoch == 1 and zero.tau is not None and 1 not in zero.accepted
 
 
 @pytest.fixture
-async def peer_client():
-    """``(inbox, client)`` of peer 0 of a 3-peer run, neighbours 1 and 2."""
+async def paused_peer():
+    """``(ledger, client, fleet)``: peer 0 of a 3-peer run on a real aiohttp test server,
+    paused in epoch 1 and waiting for peer 1's counts."""
     plan = small_plan(agents=3)
-    inbox: asyncio.Queue = asyncio.Queue()
-    peer = make_peer(plan, 0, NEIGHBOURS)
-    client = TestClient(TestServer(peer_app(peer, plan, NEIGHBOURS, TOKEN, inbox)))
+    fleet = ledgers(plan)
+    exchange(fleet, lambda f: f[0].epoch == 1 and f[0].tau is not None)
+    # hold back peer 1's counts: peer 0 has them only if they were delivered
+    assert paused(fleet) or fleet[0].accepted.keys() >= {1}
+    client = TestClient(TestServer(peer_app(fleet[0], {1: "", 2: ""}, TOKEN)))
     await client.start_server()
-    yield inbox, client
+    yield fleet[0], client, fleet
     await client.close()
 
 
-def body(sender: int, message: msg.Message) -> bytes:
-    return msg.msgspec.json.encode(GossipPost(sender, message), enc_hook=msg.encode_hook)
+async def post(client, message, sender=1, receiver=0, token=TOKEN, signature=None):
+    body = encode(message) if isinstance(message, msg.Message) else message
+    headers = {SENDER_HEADER: str(sender),
+               SIGNATURE_HEADER: signature or sign(link_key(token, sender, receiver), body)}
+    response = await client.post("/v1/gossip", data=body, headers=headers)
+    return response.status, await response.json()
 
 
-GOOD_COUNTS = msg.Counts(0, 1, 3, [(0, 1, 1, 2), (1, 0, 0, 1)], [(0, 1), (1, 0)], [0.0, 1.0])
+def state(ledger) -> tuple:
+    peer = ledger.peer
+    return (ledger.epoch, ledger.tau, tuple(ledger.round.bound), tuple(ledger.round.trigger),
+            sorted(ledger.accepted), tuple(ledger.steps), tuple(ledger.state),
+            _digest(peer), sorted(peer.deltas), len(peer.outbox))
 
 
-async def test_a_neighbours_messages_are_queued(peer_client):
-    inbox, client = peer_client
-    for message in (GOOD_COUNTS, msg.SyncRequest(0, 1, 5.0), Done(2)):
-        response = await client.post("/v1/gossip", data=body(1, message), headers=AUTH)
-        assert response.status == 200, await response.text()
-    received = [inbox.get_nowait() for _ in range(inbox.qsize())]
-    assert [sender for sender, _ in received] == [1, 1, 1]
-    assert received[0][1].transitions == [(0, 1, 1, 2), (1, 0, 0, 1)]
-    assert received[2][1] == Done(2)
+async def test_a_signed_post_of_the_true_counts_is_accepted_once(paused_peer):
+    ledger, client, fleet = paused_peer
+    true_counts = fleet[1].peer.deltas[1]
+    wire = msg.msgspec.json.decode(encode(true_counts), type=msg.Counts)
+    if 1 in ledger.accepted:
+        assert await post(client, wire) == (200, {"ok": True, "duplicate": True})
+        return
+    assert await post(client, wire) == (200, {"ok": True, "duplicate": False})
+    assert 1 in ledger.accepted
+    assert await post(client, wire) == (200, {"ok": True, "duplicate": True})
 
 
-async def test_status_and_gossip_need_the_bearer_token(peer_client):
-    inbox, client = peer_client
+async def test_status_needs_the_bearer_token(paused_peer):
+    ledger, client, _ = paused_peer
     assert (await client.get("/v1/status")).status == 401
-    response = await client.get("/v1/status", headers={"Authorization": "Bearer nope"})
-    assert response.status == 403
-    assert (await client.post("/v1/gossip", data=body(1, Done(1)))).status == 401
-    status = await client.get("/v1/status", headers=AUTH)
-    assert status.status == 200 and (await status.json())["peer"] == 0
-    assert inbox.empty()
+    assert (await client.get("/v1/status", headers={"Authorization": "Bearer x"})).status == 403
+    reply = await client.get("/v1/status", headers=AUTH)
+    assert reply.status == 200 and (await reply.json())["epoch"] == ledger.epoch == 1
 
 
-@pytest.mark.parametrize(("data", "status", "words"), [
+def counts(**change):
+    fields = {"epoch": 1, "agent": 1, "steps": 2, "transitions": [(0, 1, 1, 2)],
+              "pairs": [(0, 1)], "reward_sums": [0.0]}
+    fields.update(change)
+    return msg.Counts(**fields)
+
+
+HUGE = 2**64 - 1
+BAD = [
+    # (message or raw body, status, words in the error)
     (b"{not json", 400, "malformed JSON"),
-    (b'{"sender": 1}', 422, "invalid gossip message"),
-    (body(7, Done(2)), 409, "not a neighbour"),
-    (body(1, msg.Counts(0, 1, 2, [(0, 5, 1, 2)], [(0, 5)], [0.0])), 422, "outside"),
-    (body(1, msg.Counts(0, 1, 9, [(0, 1, 1, 2)], [(0, 1)], [0.0])), 422, "transitions count"),
-    (body(1, msg.Counts(0, 1, 2, [(0, 1, 1, 2)], [(0, 1)], [3.0])), 422, "reward_sums"),
-    (body(1, msg.Counts(0, 4, 2, [(0, 1, 1, 2)], [(0, 1)], [0.0])), 422, "agent 4"),
-    (body(1, msg.Counts(-1, 1, 2, [(0, 1, 1, 2)], [(0, 1)], [0.0])), 422, "epoch"),
-    (body(1, msg.SyncRequest(0, 1, 1e9)), 422, "outside [0, horizon"),
-    (body(1, Done(-1)), 422, "agent -1"),
+    (b'{"type": "Done", "agent": 2}', 422, "invalid gossip message"),
+    (b'{"type": "Aggregate", "epoch": 1}', 422, "invalid gossip message"),
+    (counts(steps=HUGE, transitions=[(0, 1, 1, HUGE)]), 422, "steps"),
+    (counts(transitions=[(0, 5, 1, 2)]), 422, "outside"),
+    (counts(steps=9), 422, "transitions count"),
+    (counts(reward_sums=[3.0]), 422, "reward_sums"),
+    (counts(transitions=[(0, 1, 1, 1), (0, 1, 1, 1)]), 422, "twice"),
+    (counts(agent=4), 422, "agent 4"),
+    (counts(agent=-1), 422, "agent -1"),
+    (counts(epoch=-1), 422, "epoch"),
+    (counts(epoch=2), 409, "epoch 2 traffic cannot exist"),
+    (counts(epoch=10**9), 409, "epoch 1000000000"),
+    (msg.SyncRequest(10**9, 1, 5.0), 409, "epoch 1000000000"),
+    (msg.SyncRequest(1, 1, 400.0), 422, "no kept trigger"),
+    (Reached(1, 0, 400.0), 409, "did not send"),
+    (Reached(1, 1, 1e9), 422, "outside"),
+    (Reached(1, 1, -1.0), 422, "outside"),
+    (Reached(1, 1, 399.0, 398.0), 422, "trigger must equal"),
+    (Reached(1, 1, 400.0, 400.0), 422, "trigger must equal"),
+    (Reached(3, 1, 399.0), 409, "epoch 3 traffic"),
+]
+
+
+@pytest.mark.parametrize(("message", "status", "words"), BAD)
+async def test_bad_posts_are_refused_and_change_nothing(paused_peer, message, status, words):
+    ledger, client, _ = paused_peer
+    before = state(ledger)
+    code, payload = await post(client, message)
+    assert (code, payload["status"]) == (status, status) and words in payload["error"], payload
+    assert state(ledger) == before
+
+
+async def test_counts_that_no_run_could_produce_are_refused(paused_peer):
+    """Counts of peer 2 rebuilt from its true delta with one thing wrong each."""
+    ledger, client, fleet = paused_peer
+    true = msg.msgspec.json.decode(encode(fleet[2].peer.deltas[2]), type=msg.Counts)
+    if 2 in ledger.accepted:
+        pytest.skip("peer 2's counts already arrived")  # pragma: no cover
+    s, a, s2, n = true.transitions[0]
+    other_action = 1 - a
+    wrong = [
+        (true.__replace__(steps=true.steps + 1,
+                          transitions=[(s, a, s2, n + 1), *true.transitions[1:]]),
+         "steps in epoch"),
+        (true.__replace__(transitions=[(s, other_action, s2, n), *true.transitions[1:]],
+                          pairs=[(s, other_action), *true.pairs[1:]]), "policy action"),
+        (true.__replace__(reward_sums=[0.5, *true.reward_sums[1:]]), "no sum of"),
+    ]
+    for message, words in wrong:
+        before = state(ledger)
+        code, payload = await post(client, message, sender=2)
+        assert code == 422 and words in payload["error"], payload
+        assert state(ledger) == before
+    assert await post(client, true, sender=2) == (200, {"ok": True, "duplicate": False})
+
+
+@pytest.mark.parametrize(("sender", "token", "signature", "status", "words"), [
+    (7, TOKEN, None, 403, "not a neighbour"),
+    (1, "another-token", None, 403, "wrong signature"),
+    (1, TOKEN, "00" * 32, 403, "wrong signature"),
 ])
-async def test_bad_posts_are_refused_and_nothing_is_queued(peer_client, data, status, words):
-    inbox, client = peer_client
-    response = await client.post("/v1/gossip", data=data, headers=AUTH)
-    assert response.status == status
-    payload = await response.json()
-    assert payload["status"] == status and words in payload["error"], payload
-    assert inbox.empty()
+async def test_posts_are_bound_to_their_link(paused_peer, sender, token, signature, status,
+                                             words):
+    ledger, client, _ = paused_peer
+    before = state(ledger)
+    code, payload = await post(client, Reached(1, 1, 399.0), sender=sender, token=token,
+                               signature=signature)
+    assert code == status and words in payload["error"], payload
+    assert state(ledger) == before
 
 
-def test_spanning_tree_aggregates_are_refused_over_http():
-    from actorrl.runtime.gossip import Aggregate
-    from actorrl.service.api import Invalid
+async def test_a_post_signed_for_another_link_is_refused(paused_peer):
+    """Peer 2's signature on its link to peer 0, replayed as peer 1's post."""
+    _, client, _ = paused_peer
+    body = encode(Reached(1, 2, 399.0))
+    headers = {SENDER_HEADER: "1", SIGNATURE_HEADER: sign(link_key(TOKEN, 2, 0), body)}
+    response = await client.post("/v1/gossip", data=body, headers=headers)
+    assert response.status == 403 and "wrong signature" in (await response.json())["error"]
+    missing = await client.post("/v1/gossip", data=body)
+    assert missing.status == 401
 
-    with pytest.raises(Invalid, match="aggregates are not accepted"):
-        check_gossip(Aggregate(0, 1, False, 0, [], [], []), small_plan(agents=3))
+
+async def test_counts_before_the_pause_is_fixed_are_too_early():
+    plan = small_plan(agents=3)
+    zero = ledgers(plan)[0]
+    client = TestClient(TestServer(peer_app(zero, {1: "", 2: ""}, TOKEN)))
+    await client.start_server()
+    try:
+        code, payload = await post(client, counts(epoch=0))
+        assert code == 425 and "send this again" in payload["error"]
+        code, payload = await post(client, Reached(1, 1, 399.0))
+        assert code == 409 and "cannot exist" in payload["error"]
+    finally:
+        await client.close()
 
 
-async def test_a_refusing_neighbour_ends_the_peer_with_a_clear_error(unused_tcp_port_factory):
-    """A neighbour that does not list this peer back refuses its messages: the peer stops
-    with an error naming the neighbour instead of waiting forever."""
-    plan = small_plan(agents=2, horizon=50.0)
-    ports = [unused_tcp_port_factory(), unused_tcp_port_factory()]
-    zero = asyncio.create_task(run_peer(plan, 0, ("127.0.0.1", ports[0]),
-                                        {1: f"http://127.0.0.1:{ports[1]}"}, TOKEN, 1e-3))
-    # peer 1 lists nobody (a wrong --peers): it refuses peer 0's posts with 409
-    one = asyncio.create_task(run_peer(plan, 1, ("127.0.0.1", ports[1]),
-                                       {}, TOKEN, 1e-3))
-    with pytest.raises(Exception, match="refused a message") as caught:
-        await asyncio.wait_for(zero, 30)
-    assert "not a neighbour" in str(caught.value)
-    one.cancel()
-    with pytest.raises(asyncio.CancelledError):
-        await one
+async def test_past_epochs_are_duplicates_without_effect(paused_peer):
+    ledger, client, _ = paused_peer
+    before = state(ledger)
+    assert await post(client, Reached(0, 1, 400.0)) == (200, {"ok": True, "duplicate": True})
+    assert await post(client, counts(epoch=0)) == (200, {"ok": True, "duplicate": True})
+    assert state(ledger) == before
+
+
+def test_contradicting_reports_are_refused():
+    plan = small_plan(agents=3)
+    zero = ledgers(plan)[0]
+    assert zero.accept(1, Reached(0, 1, 50.0)) is True
+    assert zero.accept(2, Reached(0, 1, 40.0)) is False  # an older bound
+    with pytest.raises(Invalid, match="contradicts"):
+        zero.accept(1, Reached(0, 1, 30.0, 30.0))
+    assert zero.accept(1, Reached(0, 1, 60.0, 60.0)) is True
+    with pytest.raises(Invalid, match="already reported"):
+        zero.accept(1, Reached(0, 1, 70.0, 70.0))
+    with pytest.raises(Invalid, match="contradicts"):
+        zero.accept(1, Reached(0, 1, 80.0))

@@ -14,6 +14,7 @@ import actorrl
 from actorrl.envs import riverswim
 from actorrl.runtime import messages as msg
 from actorrl.service import peer as peer_service
+from actorrl.service.peer_protocol import Reached
 
 RING = {0: [1, 2], 1: [0, 2], 2: [0, 1]}
 LINE = {0: [1], 1: [0, 2], 2: [1]}
@@ -38,16 +39,15 @@ def fleet(plan, ports, graph, seconds_per_unit=2e-4):
         for i in range(plan.agents)]
 
 
-def gossip_body(sender: int, message) -> bytes:
-    return msg.msgspec.json.encode(peer_service.GossipPost(sender, message),
-                                   enc_hook=msg.encode_hook)
-
-
-async def post_gossip(port: int, sender: int, message) -> tuple[int, dict]:
-    """POST ``message`` to the peer on ``port`` as neighbour ``sender``, correctly signed
-    for that link (what a token holder can do); retried until the peer listens."""
-    body = gossip_body(sender, message)
-    headers = {"Authorization": f"Bearer {TOKEN}"}
+async def post_gossip(port: int, sender: int, message, receiver: int = 0,
+                      token: str = TOKEN) -> tuple[int, dict]:
+    """POST ``message`` to peer ``receiver`` on ``port`` as neighbour ``sender``, signed
+    for that link with ``token``'s key (what a token holder can do); retried until the
+    peer listens."""
+    body = peer_service.encode(message)
+    key = peer_service.link_key(token, sender, receiver)
+    headers = {peer_service.SENDER_HEADER: str(sender),
+               peer_service.SIGNATURE_HEADER: peer_service.sign(key, body)}
     async with aiohttp.ClientSession() as session:
         for _ in range(500):
             try:
@@ -67,9 +67,12 @@ def expected(plan):
 def assert_equals_simulate(summaries, res):
     assert [s["digest"] for s in summaries] == res.details["peer_digests"]
     assert [s["steps"] for s in summaries] == res.steps.tolist()
-    assert [s["rounds"] for s in summaries] == [res.sync_rounds + 1] * len(summaries)
+    assert [s["rounds"] for s in summaries] == [res.sync_rounds] * len(summaries)
+    assert [s["triggers"] for s in summaries] == res.triggers.tolist()
+    for summary in summaries:
+        np.testing.assert_array_equal([0.0, *summary["sync_times"]], res.sync_times)
     for summary, regret in zip(summaries, res.regret, strict=True):
-        np.testing.assert_allclose(summary["regret"], regret[-1], rtol=0, atol=1e-9)
+        np.testing.assert_allclose(summary["regret_curve"], regret, rtol=0, atol=1e-9)
 
 
 async def run_attacked(plan, graph, attack):
@@ -122,19 +125,18 @@ async def test_a_sync_request_for_epoch_ten_to_the_nine_is_refused_and_nothing_h
     assert_equals_simulate(summaries, expected(plan))
 
 
-async def test_a_forged_end_of_another_peer_is_refused_and_nothing_hangs():
-    """Peer 1 claims (for peer 2) that peer 2 is done at the horizon: peer 0 must not
-    believe it, since peer 2 itself never said so."""
+async def test_a_forged_end_of_a_peer_is_refused_and_nothing_hangs():
+    """Peer 1 tells peer 0 that peer 0 itself is done at the horizon, and peer 2 (no
+    neighbour of 0 on the line) posts its own end straight to peer 0: both refused."""
     plan = small_plan(agents=3, horizon=300.0)
 
     async def attack(ports):
-        return [await post_gossip(ports[0], 1, forged_end(2, plan.horizon))]
+        end = plan.horizon
+        return [await post_gossip(ports[0], 1, Reached(0, 0, end)),
+                await post_gossip(ports[0], 2, Reached(0, 2, end))]
 
     answers, summaries = await run_attacked(plan, LINE, attack)
-    (status, payload), = answers
-    assert 400 <= status < 500, payload
+    (mine, payload), (stranger, other) = answers
+    assert mine == 409 and "did not send" in payload["error"], payload
+    assert stranger == 403 and "not a neighbour" in other["error"], other
     assert_equals_simulate(summaries, expected(plan))
-
-
-def forged_end(agent: int, horizon: float):
-    return peer_service.Done(agent)

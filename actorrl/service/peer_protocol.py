@@ -1,0 +1,377 @@
+"""The exact protocol of gossip peers over HTTP: where an epoch's pause falls, and what a
+peer accepts from its neighbours.
+
+A peer cannot see the others' steps on the wall clock. To pause exactly where the
+simulated gossip mode pauses with zero latency (at ``tau*``, the earliest triggering
+step of the epoch, ties included), every peer floods :class:`Reached` reports: "my first
+trigger of epoch ``k`` completes at ``t``", or "none of my steps of epoch ``k`` completing
+by ``x`` triggered". Once every peer has reported a trigger or a bound at or beyond the
+earliest reported trigger, that trigger is ``tau*``: every peer computes the same from
+the same reports, cuts there, floods its counts (and its ``SyncRequest`` if its trigger
+is kept) and synchronises once it holds all M deltas. When every peer reports the horizon
+without a trigger before it, the run is over.
+
+:class:`Ledger` holds a peer's view of the epoch and of every peer's clock and position;
+it checks each message before it touches any state (:class:`~actorrl.service.api.Invalid`
+with the HTTP status: 409 a contradiction or an epoch the protocol cannot produce, 422
+content that no peer of this run could send, 425 too early: retry) and applies it.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba as nb
+import numpy as np
+
+from actorrl.kernels.step import initial_state, step_duration
+from actorrl.runtime import messages as msg
+from actorrl.runtime.gossip import Peer
+from actorrl.runtime.plan import RunPlan
+from actorrl.service.api import Invalid, check_counts
+
+
+class Reached(msg.Message, frozen=True):
+    """Peer ``agent`` in epoch ``epoch``: no step completing by ``time`` triggered, or
+    (``trigger`` set, equal to ``time``) its first trigger of the epoch completed then."""
+
+    KIND = "reached"
+    PROTOCOL = False
+    epoch: int
+    agent: int
+    time: float
+    trigger: float | None = None
+
+
+GossipMessage = Reached | msg.SyncRequest | msg.Counts
+
+
+@nb.njit(cache=True)
+def _completions(kind, speed, sigma, seed, agent, step, time, until):
+    """Agent ``agent``'s steps after ``step`` (completed at ``time``) that complete by
+    ``until``: the last step number and its completion time."""
+    while True:
+        completion = time + step_duration(kind, speed, sigma, seed, agent, step + 1)
+        if completion > until:
+            return step, time
+        step += 1
+        time = completion
+
+
+@nb.njit(cache=True)
+def _clock_after(kind, speed, sigma, seed, agent, step, time, count):
+    """The completion time of agent ``agent``'s step ``step + count``."""
+    for n in range(step + 1, step + count + 1):
+        time += step_duration(kind, speed, sigma, seed, agent, n)
+    return time
+
+
+class Round:
+    """The :class:`Reached` reports of one epoch, which decide its pause."""
+
+    def __init__(self, epoch: int, start: float, agents: int, horizon: float) -> None:
+        self.epoch = epoch
+        self.start = start
+        self.horizon = horizon
+        self.bound = [-math.inf] * agents
+        self.trigger: list[float | None] = [None] * agents
+
+    def check(self, report: Reached) -> bool:
+        """Whether ``report`` is new (False: a duplicate); raise :class:`Invalid`."""
+        o, x, t = report.agent, report.time, report.trigger
+        if not (math.isfinite(x) and self.start <= x <= self.horizon):
+            raise Invalid(422, f"reached time {x} is outside [{self.start}, {self.horizon}] "
+                               f"(epoch {self.epoch} starts at {self.start})")
+        if t is not None and not (t == x and self.start < t < self.horizon):
+            raise Invalid(422, f"a trigger must equal the reached time and lie in "
+                               f"({self.start}, {self.horizon}), got time {x}, trigger {t}")
+        known = self.trigger[o]
+        if t is not None:
+            if known is not None and known != t:
+                raise Invalid(409, f"peer {o} already reported its epoch {self.epoch} "
+                                   f"trigger at {known}, not {t}")
+            if known is None and self.bound[o] >= t:
+                raise Invalid(409, f"peer {o} reported no trigger through "
+                                   f"{self.bound[o]} in epoch {self.epoch}: a trigger at "
+                                   f"{t} contradicts it")
+            return known is None
+        if known is not None:
+            if x >= known:
+                raise Invalid(409, f"peer {o} triggered at {known} in epoch {self.epoch}: "
+                                   f"no trigger through {x} contradicts it")
+            return False
+        return x > self.bound[o]
+
+    def record(self, report: Reached) -> None:
+        if report.trigger is not None:
+            self.trigger[report.agent] = report.trigger
+        else:
+            self.bound[report.agent] = max(self.bound[report.agent], report.time)
+
+    def candidate(self) -> float:
+        """The earliest reported trigger (the horizon if none)."""
+        return min((t for t in self.trigger if t is not None), default=self.horizon)
+
+    def decision(self) -> float | None:
+        """``tau*`` (the horizon: the run ends) once every peer's reports fix it."""
+        first = self.candidate()
+        if all(t is not None or b >= first for t, b in zip(self.trigger, self.bound,
+                                                           strict=True)):
+            return first
+        return None
+
+
+class Ledger:
+    """Peer ``peer``'s view of the run: the epoch's reports and every peer's steps, clock
+    and state at the epoch's start; every incoming message is checked against it."""
+
+    def __init__(self, plan: RunPlan, peer: Peer) -> None:
+        self.plan = plan
+        self.peer = peer
+        self.agents = plan.agents
+        self.horizon = plan.horizon
+        env = peer.env
+        self.steps = [0] * plan.agents
+        self.clock = [0.0] * plan.agents
+        self.state = [int(initial_state(env.initial_cdf, plan.seed, o))
+                      for o in range(plan.agents)]
+        self.epoch = 0
+        self.round = Round(0, 0.0, plan.agents, plan.horizon)
+        self.following: Round | None = None  # the next epoch's reports, once tau* is fixed
+        self.tau: float | None = None
+        self.accepted: dict[int, msg.Counts] = {}
+        self.requests: set[int] = set()
+        self.sync_times: list[float] = []
+        self.over = False
+        self.advanced = 0.0  # this peer's steps are final up to here (no trigger)
+        self.reported = -math.inf
+
+    # -- this peer's own progress ----------------------------------------------------------
+    def step(self, now: float) -> None:
+        """Advance this peer's steps to ``now`` (wall clock, as simulated time) and report
+        what the others need to fix the pause."""
+        if self.tau is not None:
+            return
+        peer, horizon = self.peer, self.horizon
+        me = peer.index
+        if self.round.trigger[me] is not None:
+            return
+        until = min(now, horizon, self.round.candidate())
+        if until > self.advanced and peer.trigger_time is None:
+            peer.advance(until)
+            self.advanced = until
+            if peer.trigger_time is not None:
+                if peer.trigger_time < horizon:
+                    self._report(Reached(self.epoch, me, peer.trigger_time,
+                                         peer.trigger_time))
+                    return
+                self.advanced = horizon  # a step completing at T triggers nothing
+        if self.reported < self.advanced and self.advanced >= min(self.round.candidate(),
+                                                                  horizon):
+            self._report(Reached(self.epoch, me, self.advanced))
+
+    def _report(self, report: Reached) -> None:
+        self.round.record(report)
+        if report.trigger is None:
+            self.reported = report.time
+        self.peer.outbox.extend((v, report) for v in self.peer.neighbors)
+        self._decide()
+
+    # -- messages from neighbours ----------------------------------------------------------
+    def accept(self, sender: int, message: msg.Message) -> bool:
+        """Check ``message`` from neighbour ``sender`` and apply it; False if it is a
+        duplicate (no effect). Raises :class:`Invalid` and changes nothing on refusal."""
+        if not 0 <= message.agent < self.agents:
+            raise Invalid(422, f"agent {message.agent} is outside 0..{self.agents - 1}")
+        epoch = message.epoch
+        if epoch < 0:
+            raise Invalid(422, f"epoch must be >= 0, got {epoch}")
+        if epoch < self.epoch:
+            return False  # a late copy of a finished epoch
+        if epoch > self.epoch + 1 or (epoch == self.epoch + 1 and (
+                not isinstance(message, Reached) or self.following is None)):
+            raise Invalid(409, f"epoch {epoch} traffic cannot exist while peer "
+                               f"{self.peer.index} is in epoch {self.epoch}"
+                               + ("" if self.tau is None else f" (paused at {self.tau})"))
+        if isinstance(message, Reached):
+            return self._accept_reached(sender, message)
+        if self.tau is None:
+            raise Invalid(425, f"peer {self.peer.index} has not fixed epoch {epoch}'s pause "
+                               "yet: send this again shortly")
+        if self.over:
+            raise Invalid(409, f"epoch {epoch} ends the run at the horizon: it has no sync")
+        if isinstance(message, msg.SyncRequest):
+            return self._accept_request(sender, message)
+        return self._accept_counts(sender, message)
+
+    def _accept_reached(self, sender: int, report: Reached) -> bool:
+        rnd = self.round if report.epoch == self.epoch else self.following
+        if report.agent == self.peer.index:
+            try:
+                new = rnd.check(report)
+            except Invalid:
+                new = True
+            if new:
+                raise Invalid(409, f"peer {self.peer.index} did not send {report}: "
+                                   "nobody reports for another peer")
+            return False
+        if not rnd.check(report) or (rnd is self.round and self.tau is not None):
+            return False  # nothing new, or the pause is fixed: it changes nothing
+            return False
+        rnd.record(report)
+        self.peer.outbox.extend((v, report) for v in self.peer.neighbors if v != sender)
+        if rnd is self.round:
+            self._decide()
+        return True
+
+    def _accept_request(self, sender: int, request: msg.SyncRequest) -> bool:
+        o = request.agent
+        if not (self.round.trigger[o] == self.tau == request.time):
+            raise Invalid(422, f"peer {o} has no kept trigger at {request.time} in epoch "
+                               f"{self.epoch}: the epoch pauses at {self.tau}")
+        if o in self.requests:
+            return False
+        self.requests.add(o)
+        self.peer.receive(sender, request, self.tau)
+        return True
+
+    def _accept_counts(self, sender: int, counts: msg.Counts) -> bool:
+        o = counts.agent
+        if o in self.accepted:
+            if _same(self.accepted[o], counts):
+                return False
+            raise Invalid(409, f"conflicting counts of peer {o} for epoch {self.epoch}: "
+                               "another copy with different content came first")
+        self._check_counts(counts)
+        self._record_counts(counts)
+        self.peer.receive(sender, counts, self.tau)
+        return True
+
+    # -- checks ----------------------------------------------------------------------------
+    def _check_counts(self, counts: msg.Counts) -> None:
+        """Every field of peer ``o``'s epoch delta against what it could have done."""
+        plan, peer, o = self.plan, self.peer, counts.agent
+        check_counts(counts, plan.n_states, plan.n_actions)
+        rows = {(s, a, s2) for s, a, s2, _ in counts.transitions}
+        if len(rows) != len(counts.transitions):
+            raise Invalid(422, "a transition [s, a, s_next] is listed twice")
+        visits: dict[tuple[int, int], int] = {}
+        for s, a, _, count in counts.transitions:
+            if a != peer.policy[s]:
+                raise Invalid(422, f"action {a} in state {s} is not epoch {self.epoch}'s "
+                                   f"policy action {int(peer.policy[s])}")
+            visits[(s, a)] = visits.get((s, a), 0) + count
+        if len({tuple(p) for p in counts.pairs}) != len(counts.pairs) or len(
+                counts.pairs) != len(visits):
+            raise Invalid(422, "give each visited pair [s, a] exactly once in pairs")
+        steps, last = self._steps_by(o, self.tau)
+        if counts.steps not in steps:
+            raise Invalid(422, f"peer {o} completes {steps.start} steps in epoch "
+                               f"{self.epoch} (by {self.tau}), not {counts.steps}")
+        limits = self.limits
+        at_limit = sum(count == limits[s, a] for (s, a), count in visits.items())
+        over = [(s, a) for (s, a), count in visits.items() if count > limits[s, a]]
+        requester = self.round.trigger[o] == self.tau
+        if over or at_limit != int(requester):
+            raise Invalid(422, f"peer {o}'s visits {over or sorted(visits)} do not fit the "
+                               f"trigger rule: its epoch ends at its first trigger"
+                               + (" (it requested this sync)" if requester else ""))
+        if counts.steps and requester and not math.isclose(
+                last(counts.steps), self.tau, rel_tol=1e-12, abs_tol=1e-12):
+            raise Invalid(422, f"peer {o}'s trigger step does not complete at {self.tau}")
+        balance = np.zeros(plan.n_states, dtype=np.int64)
+        for s, _, s2, count in counts.transitions:
+            balance[s] += count
+            balance[s2] -= count
+        start = self.state[o]
+        balance[start] -= 1
+        ends = np.flatnonzero(balance)
+        if not (len(ends) == 0 or (len(ends) == 1 and balance[ends[0]] == -1)):
+            raise Invalid(422, f"the transitions are no path of peer {o} from its state "
+                               f"{start}")
+        means = np.asarray(plan.rewards)
+        for (s, a), r in zip(counts.pairs, counts.reward_sums, strict=True):
+            n = visits[(s, a)]
+            ok = (r == int(r) if not plan.deterministic_rewards
+                  else math.isclose(r, n * means[s, a], rel_tol=1e-9, abs_tol=1e-12))
+            if not ok:
+                raise Invalid(422, f"reward sum {r} at {[s, a]} is no sum of {n} rewards")
+
+    def _steps_by(self, o: int, until: float):
+        """The step counts peer ``o`` may have completed in the epoch by ``until`` (a
+        float-rounding margin either side), and the completion time of a count."""
+        plan = self.plan
+        args = (plan.duration_kind, plan.speeds[o], plan.sigma, plan.seed, o,
+                self.steps[o], self.clock[o])
+        margin = 1e-9 * max(1.0, abs(until))
+        low, _ = _completions(*args, until - margin)
+        high, _ = _completions(*args, until + margin)
+
+        def last(count: int) -> float:
+            return float(_clock_after(*args, count))
+
+        return range(low - self.steps[o], high - self.steps[o] + 1), last
+
+    def _record_counts(self, counts: msg.Counts) -> None:
+        o = counts.agent
+        _, last = self._steps_by(o, self.tau)
+        self.clock[o] = last(counts.steps) if counts.steps else self.clock[o]
+        self.steps[o] += counts.steps
+        balance = np.zeros(self.plan.n_states, dtype=np.int64)
+        for s, _, s2, count in counts.transitions:
+            balance[s] += count
+            balance[s2] -= count
+        balance[self.state[o]] -= 1
+        ends = np.flatnonzero(balance)
+        self.state[o] = int(ends[0]) if len(ends) else self.state[o]
+        self.accepted[o] = counts
+
+    # -- the epoch -------------------------------------------------------------------------
+    def _decide(self) -> None:
+        if self.tau is not None:
+            return
+        tau = self.round.decision()
+        if tau is None:
+            return
+        self.tau = tau
+        peer = self.peer
+        if tau >= self.horizon:  # nobody triggered before the horizon: the run is over
+            self.over = True
+            peer.advance(self.horizon)
+            if peer.cut(self.horizon) and peer.trigger_time < self.horizon:
+                peer.sync_request()  # (cannot happen: a trigger before T fixes a pause)
+            return
+        scale, share = peer.trigger_scale, peer.trigger_share
+        base = np.maximum(1, peer.epoch_start) * share
+        limits = np.maximum(1, np.ceil(base / scale)).astype(np.int64)
+        limits += (limits * scale < base)
+        limits -= ((limits - 1) * scale >= base) & (limits > 1)
+        self.limits = limits
+        self.following = Round(self.epoch + 1, tau, self.agents, self.horizon)
+        peer.emit_trigger(tau)  # the pause: cut at tau*, flood the counts (and request)
+        own = peer.deltas[peer.index]
+        if self.round.trigger[peer.index] == tau:
+            self.requests.add(peer.index)
+        try:
+            self._check_counts(own)
+        except Invalid as exc:  # this peer's own delta: a bug, not a neighbour's fault
+            raise RuntimeError(f"peer {peer.index}'s own counts fail the checks: {exc}") from exc
+        self._record_counts(own)
+
+    def next_epoch(self) -> None:
+        """Synchronise on the pooled counts and start the next epoch."""
+        peer = self.peer
+        peer.synchronize()
+        peer._new_epoch(peer.epoch)
+        self.sync_times.append(self.tau)
+        self.epoch += 1
+        self.round, self.following = self.following, None
+        self.advanced = self.tau
+        self.reported = -math.inf
+        self.tau = None
+        self.accepted = {}
+        self.requests = set()
+
+
+def _same(a: msg.Counts, b: msg.Counts) -> bool:
+    return msg.encode(a) == msg.encode(b)
