@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import pytest
 from aiohttp.test_utils import TestClient, TestServer
+from peer_support import exchange, ledgers
 from service_support import AUTH, TOKEN, small_plan
 
 from actorrl.runtime import messages as msg
@@ -15,42 +16,10 @@ from actorrl.service.peer import (
     SIGNATURE_HEADER,
     encode,
     link_key,
-    make_peer,
     peer_app,
     sign,
 )
-from actorrl.service.peer_protocol import Ledger, Reached
-
-GRAPH = {0: [1, 2], 1: [0, 2], 2: [0, 1]}
-
-
-def ledgers(plan, graph=GRAPH):
-    urls = {i: {j: f"http://127.0.0.1:{9000 + j}" for j in graph[i]} for i in graph}
-    return [Ledger(plan, make_peer(plan, i, urls[i])) for i in range(plan.agents)]
-
-
-def exchange(fleet, until=lambda fleet: False) -> None:
-    """Run the peers' protocol in memory (every peer's clock at the horizon) until
-    ``until(fleet)`` or until nothing is in flight."""
-    pending: list[tuple[int, int, msg.Message]] = []
-    while not until(fleet):
-        for ledger in fleet:
-            if not ledger.over:
-                ledger.step(ledger.horizon)
-            pending += [(ledger.peer.index, dst, m) for dst, m in ledger.peer.outbox]
-            ledger.peer.outbox.clear()
-            if ledger.peer.synced and not ledger.over:
-                ledger.next_epoch()
-        if not pending:
-            return
-        retry = []
-        for src, dst, message in pending:
-            try:
-                fleet[dst].accept(src, message)
-            except Invalid as exc:
-                assert exc.status == 425, exc
-                retry.append((src, dst, message))
-        pending = retry
+from actorrl.service.peer_protocol import Reached
 
 
 def paused(fleet) -> bool:
