@@ -150,25 +150,39 @@ class Ledger:
     def step(self, now: float) -> None:
         """Advance this peer's steps to ``now`` (wall clock, as simulated time) and report
         what the others need to fix the pause."""
-        if self.tau is not None:
+        if self.tau is not None or self.round.trigger[self.peer.index] is not None:
             return
-        peer, horizon = self.peer, self.horizon
-        me = peer.index
-        if self.round.trigger[me] is not None:
-            return
-        until = min(now, horizon, self.round.candidate())
+        horizon = self.horizon
+        self._advance(min(now, horizon, self.round.candidate()))
+        trigger = self._own_trigger()
+        if trigger is not None:
+            self._report(Reached(self.epoch, self.peer.index, trigger, trigger))
+        elif self.reported < self.advanced and self.advanced >= min(self.round.candidate(),
+                                                                    horizon):
+            self._report(Reached(self.epoch, self.peer.index, self.advanced))
+
+    def _advance(self, until: float) -> None:
+        """Tentative steps up to ``until``; ``advanced``: no trigger through it."""
+        peer = self.peer
         if until > self.advanced and peer.trigger_time is None:
             peer.advance(until)
-            self.advanced = until
-            if peer.trigger_time is not None:
-                if peer.trigger_time < horizon:
-                    self._report(Reached(self.epoch, me, peer.trigger_time,
-                                         peer.trigger_time))
-                    return
-                self.advanced = horizon  # a step completing at T triggers nothing
-        if self.reported < self.advanced and self.advanced >= min(self.round.candidate(),
-                                                                  horizon):
-            self._report(Reached(self.epoch, me, self.advanced))
+            if peer.trigger_time is None:
+                self.advanced = until
+            elif peer.trigger_time >= self.horizon:
+                self.advanced = self.horizon  # a step completing at T triggers nothing
+
+    def _own_trigger(self) -> float | None:
+        t = self.peer.trigger_time
+        return t if t is not None and t < self.horizon else None
+
+    def _true_of_me(self, report: Reached) -> bool:
+        """Whether a report about this peer (not made by it: a forgery, or a report of
+        the process it replaced) is true of its own steps."""
+        self._advance(min(report.time, self.horizon))
+        trigger = self._own_trigger()
+        if report.trigger is not None:
+            return report.trigger == trigger
+        return report.time < trigger if trigger is not None else report.time <= self.advanced
 
     def _report(self, report: Reached) -> None:
         self.round.record(report)
@@ -188,11 +202,13 @@ class Ledger:
             raise Invalid(422, f"epoch must be >= 0, got {epoch}")
         if epoch < self.epoch:
             return False  # a late copy of a finished epoch
-        if epoch > self.epoch + 1 or (epoch == self.epoch + 1 and (
-                not isinstance(message, Reached) or self.following is None)):
+        if epoch > self.epoch + 1:
             raise Invalid(409, f"epoch {epoch} traffic cannot exist while peer "
-                               f"{self.peer.index} is in epoch {self.epoch}"
-                               + ("" if self.tau is None else f" (paused at {self.tau})"))
+                               f"{self.peer.index} is in epoch {self.epoch}")
+        if epoch == self.epoch + 1 and not (isinstance(message, Reached)
+                                            and self.following is not None):
+            raise Invalid(425, f"epoch {epoch} traffic before peer {self.peer.index} has "
+                               f"finished epoch {self.epoch}: send it again shortly")
         if isinstance(message, Reached):
             return self._accept_reached(sender, message)
         if self.tau is None:
@@ -208,13 +224,14 @@ class Ledger:
         rnd = self.round if report.epoch == self.epoch else self.following
         if report.agent == self.peer.index:
             try:
-                new = rnd.check(report)
+                new, consistent = rnd.check(report), True
             except Invalid:
-                new = True
-            if new:
-                raise Invalid(409, f"peer {self.peer.index} did not send {report}: "
-                                   "nobody reports for another peer")
-            return False
+                new, consistent = True, False
+            if not consistent or (new and rnd is self.round and self.tau is None
+                                  and not self._true_of_me(report)):
+                raise Invalid(409, f"peer {self.peer.index} did not send {report}: it is "
+                                   "false of its steps")
+            return False  # not false of this peer (which sends its own reports)
         if not rnd.check(report) or (rnd is self.round and self.tau is not None):
             return False  # nothing new, or the pause is fixed: it changes nothing
             return False

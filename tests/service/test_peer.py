@@ -99,11 +99,10 @@ BAD = [
     (counts(agent=4), 422, "agent 4"),
     (counts(agent=-1), 422, "agent -1"),
     (counts(epoch=-1), 422, "epoch"),
-    (counts(epoch=2), 409, "epoch 2 traffic cannot exist"),
+    (counts(epoch=2), 425, "epoch 2 traffic before peer 0 has finished epoch 1"),
     (counts(epoch=10**9), 409, "epoch 1000000000"),
     (msg.SyncRequest(10**9, 1, 5.0), 409, "epoch 1000000000"),
     (msg.SyncRequest(1, 1, 400.0), 422, "no kept trigger"),
-    (Reached(1, 0, 400.0), 409, "did not send"),
     (Reached(1, 1, 1e9), 422, "outside"),
     (Reached(1, 1, -1.0), 422, "outside"),
     (Reached(1, 1, 399.0, 398.0), 422, "trigger must equal"),
@@ -180,6 +179,8 @@ async def test_counts_before_the_pause_is_fixed_are_too_early():
         code, payload = await post(client, counts(epoch=0))
         assert code == 425 and "send this again" in payload["error"]
         code, payload = await post(client, Reached(1, 1, 399.0))
+        assert code == 425 and "before peer 0 has finished epoch 0" in payload["error"]
+        code, payload = await post(client, Reached(2, 1, 399.0))
         assert code == 409 and "cannot exist" in payload["error"]
     finally:
         await client.close()
@@ -205,3 +206,15 @@ def test_contradicting_reports_are_refused():
         zero.accept(1, Reached(0, 1, 70.0, 70.0))
     with pytest.raises(Invalid, match="contradicts"):
         zero.accept(1, Reached(0, 1, 80.0))
+
+
+def test_reports_about_a_peer_are_checked_against_its_own_steps():
+    """Peer 0's first step (at 1.0) triggers: that is true of it, a bound at the horizon
+    or a trigger at 0.5 is not."""
+    zero = ledgers(small_plan(agents=3))[0]
+    with pytest.raises(Invalid, match="did not send"):
+        zero.accept(1, Reached(0, 0, 400.0))
+    with pytest.raises(Invalid, match="did not send"):
+        zero.accept(1, Reached(0, 0, 0.5, 0.5))
+    assert zero.accept(1, Reached(0, 0, 1.0, 1.0)) is False  # true: no effect
+    assert zero.round.trigger[0] is None and zero.peer.outbox == []
