@@ -27,7 +27,7 @@ from actorrl.runtime.clock import WallClock
 from actorrl.runtime.gossip import FLOOD, Peer, _digest
 from actorrl.runtime.plan import RunPlan
 from actorrl.service.api import Invalid
-from actorrl.service.peer_protocol import GossipMessage, Ledger
+from actorrl.service.peer_protocol import GossipMessage, Ledger, Snapshot
 
 SENDER_HEADER = "X-Gossip-From"
 SIGNATURE_HEADER = "X-Gossip-Signature"
@@ -89,18 +89,48 @@ def peer_app(ledger: Ledger, neighbors: dict[int, str], token: str) -> web.Appli
             return _error(exc.status, str(exc))
         return web.json_response({"ok": True, "duplicate": not new})
 
-    async def status(request: web.Request) -> web.Response:
+    def refusal(request: web.Request) -> web.Response | None:
         header = request.headers.get("Authorization", "")
         if not header.startswith("Bearer "):
             return _error(401, "missing bearer token")
         if not hmac.compare_digest(header[7:].encode(), token.encode()):
             return _error(403, "wrong bearer token")
+        return None
+
+    async def status(request: web.Request) -> web.Response:
+        if (refused := refusal(request)) is not None:
+            return refused
         return web.json_response({"peer": peer.index, "epoch": ledger.epoch,
                                   "rounds": len(peer.policies), "digest": _digest(peer)})
 
+    async def snapshot(request: web.Request) -> web.Response:
+        if (refused := refusal(request)) is not None:
+            return refused
+        return web.Response(body=encode(ledger.snapshot()), content_type="application/json")
+
     app = web.Application(client_max_size=1 << 20)
-    app.add_routes([web.post("/v1/gossip", receive), web.get("/v1/status", status)])
+    app.add_routes([web.post("/v1/gossip", receive), web.get("/v1/status", status),
+                    web.get("/v1/snapshot", snapshot)])
     return app
+
+
+async def fetch_snapshots(session: aiohttp.ClientSession, neighbors: dict[int, str],
+                          token: str) -> dict[int, Snapshot]:
+    """The snapshots of the neighbours that answer (the others are left out)."""
+    async def one(v: int) -> tuple[int, Snapshot | None]:
+        try:
+            async with session.get(f"{neighbors[v]}/v1/snapshot",
+                                   headers={"Authorization": f"Bearer {token}"},
+                                   timeout=aiohttp.ClientTimeout(total=10)) as reply:
+                if reply.status != 200:
+                    raise PeerError(f"peer {v} at {neighbors[v]} refused its snapshot: "
+                                    f"{await reply.text()}")
+                return v, msgspec.json.decode(await reply.read(), type=Snapshot)
+        except (TimeoutError, aiohttp.ClientConnectionError, OSError):
+            return v, None
+
+    answers = await asyncio.gather(*(one(v) for v in neighbors))
+    return {v: snap for v, snap in answers if snap is not None}
 
 
 def make_peer(plan: RunPlan, index: int, neighbors: dict[int, str]) -> Peer:
@@ -116,20 +146,47 @@ def make_peer(plan: RunPlan, index: int, neighbors: dict[int, str]) -> Peer:
     return peer
 
 
+async def restore(ledger: Ledger, session: aiohttp.ClientSession,
+                  neighbors: dict[int, str], token: str, patience: float) -> None:
+    """Rebuild a lost peer from its neighbours' snapshots (the earliest epoch's history,
+    then every neighbour's messages)."""
+    deadline = time.monotonic() + patience
+    while not (snapshots := await fetch_snapshots(session, neighbors, token)):
+        if time.monotonic() > deadline:
+            raise PeerError("no neighbour answered for its snapshot: is the fleet running, "
+                            "and are the addresses in --peers right?")
+        await asyncio.sleep(0.5)
+    source = min(snapshots, key=lambda v: snapshots[v].epoch)
+    try:
+        ledger.restore(snapshots[source])
+    except ValueError as exc:
+        raise PeerError(f"cannot restore from peer {source}: {exc}") from None
+    for v, snapshot in snapshots.items():
+        ledger.absorb(v, snapshot)
+
+
 async def run_peer(plan: RunPlan, index: int, listen: tuple[str, int],
                    neighbors: dict[int, str], token: str, seconds_per_unit: float,
-                   tick: float = 0.002, patience: float = 60.0) -> dict:
-    """Serve as peer ``index`` until the run is over; returns a summary.
+                   tick: float = 0.002, patience: float = 180.0,
+                   replace: bool = False) -> dict:
+    """Serve as peer ``index`` until the run is over; returns a summary. ``replace``:
+    take over a lost peer ``index`` of a running fleet, restored from its neighbours.
 
     Raises :class:`PeerError` when a neighbour refuses its messages, stays unreachable,
     or answers "too early" for ``patience`` seconds.
     """
     peer = make_peer(plan, index, neighbors)
     ledger = Ledger(plan, peer)
+    session = aiohttp.ClientSession()
+    if replace:
+        try:
+            await restore(ledger, session, neighbors, token, patience)
+        except BaseException:
+            await session.close()
+            raise
     runner = web.AppRunner(peer_app(ledger, neighbors, token), access_log=None)
     await runner.setup()
     await web.TCPSite(runner, *listen).start()
-    session = aiohttp.ClientSession()
     keys = {v: link_key(token, index, v) for v in neighbors}
     sends: set[asyncio.Task] = set()
     failures: list[BaseException] = []
@@ -168,7 +225,10 @@ async def run_peer(plan: RunPlan, index: int, listen: tuple[str, int],
             task.add_done_callback(sent)
         peer.outbox.clear()
 
-    clock = WallClock(seconds_per_unit)
+    # a replacement's clock starts where its epoch starts
+    clock = WallClock(seconds_per_unit,
+                      time.monotonic() - ledger.round.start * seconds_per_unit)
+    seen, since = (ledger.epoch, ledger.tau), time.monotonic()
     try:
         while True:
             if failures:
@@ -180,6 +240,13 @@ async def run_peer(plan: RunPlan, index: int, listen: tuple[str, int],
             if peer.synced:
                 ledger.next_epoch()
                 continue
+            if replace and (ledger.epoch, ledger.tau) == seen and time.monotonic() > since + 0.5:
+                # messages sent to the lost process are gone: ask the neighbours again
+                for v, snapshot in (await fetch_snapshots(session, neighbors, token)).items():
+                    ledger.absorb(v, snapshot)
+                since = time.monotonic()
+            elif (ledger.epoch, ledger.tau) != seen:
+                seen, since = (ledger.epoch, ledger.tau), time.monotonic()
             await asyncio.sleep(tick)
         while sends:  # deliver what is still in flight (forwarded reports of the end)
             await asyncio.wait(set(sends))

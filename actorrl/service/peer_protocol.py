@@ -19,11 +19,14 @@ content that no peer of this run could send, 425 too early: retry) and applies i
 
 from __future__ import annotations
 
+import contextlib
 import math
 
+import msgspec
 import numba as nb
 import numpy as np
 
+from actorrl.kernels.chunk import STATE, STEP
 from actorrl.kernels.step import initial_state, step_duration
 from actorrl.runtime import messages as msg
 from actorrl.runtime.gossip import Peer
@@ -44,6 +47,22 @@ class Reached(msg.Message, frozen=True):
 
 
 GossipMessage = Reached | msg.SyncRequest | msg.Counts
+
+
+class Snapshot(msgspec.Struct, frozen=True):
+    """A peer's history and current epoch, from which a lost neighbour is restored."""
+
+    epoch: int
+    sync_times: list[float]
+    policies: list[list[int]]
+    visits: list[list[list[int]]]
+    transitions: list[list[list[int]]]
+    reward_sums: list[list[float]]
+    total: int
+    steps: list[int]
+    clock: list[float]
+    state: list[int]
+    messages: list[GossipMessage]
 
 
 @nb.njit(cache=True)
@@ -145,6 +164,15 @@ class Ledger:
         self.over = False
         self.advanced = 0.0  # this peer's steps are final up to here (no trigger)
         self.reported = -math.inf
+        self.visits = [peer.epoch_start.copy()]  # N_k of every epoch so far
+        self.previous: list[msg.Message] = []  # the last synced epoch's requests, counts
+        self._mark_start()
+
+    def _mark_start(self) -> None:
+        """The pooled statistics at the epoch's start (a snapshot's consistent state)."""
+        peer = self.peer
+        self.pooled = (peer.transitions.copy(), peer.reward_sums.copy(), peer.total)
+        self.origins = (list(self.steps), list(self.clock), list(self.state))
 
     # -- this peer's own progress ----------------------------------------------------------
     def step(self, now: float) -> None:
@@ -378,6 +406,7 @@ class Ledger:
     def next_epoch(self) -> None:
         """Synchronise on the pooled counts and start the next epoch."""
         peer = self.peer
+        self.previous = self._synced_messages()
         peer.synchronize()
         peer._new_epoch(peer.epoch)
         self.sync_times.append(self.tau)
@@ -388,6 +417,77 @@ class Ledger:
         self.tau = None
         self.accepted = {}
         self.requests = set()
+        self.visits.append(peer.epoch_start.copy())
+        self._mark_start()
+
+    # -- replacement ------------------------------------------------------------------------
+    def snapshot(self) -> Snapshot:
+        """What a replacement of any neighbour needs: the run's history up to this epoch's
+        start and every message of this epoch (and the next) this peer has accepted."""
+        transitions, reward_sums, total = self.pooled
+        messages: list[msg.Message] = []
+        for rnd in (self.round, self.following):
+            if rnd is None:
+                continue
+            for o in range(self.agents):
+                if rnd.trigger[o] is not None:
+                    messages.append(Reached(rnd.epoch, o, rnd.trigger[o], rnd.trigger[o]))
+                elif rnd.bound[o] > -math.inf:
+                    messages.append(Reached(rnd.epoch, o, rnd.bound[o]))
+        # the previous epoch's too: a neighbour may still be in it
+        messages += [*self.previous, *self._synced_messages()]
+        return Snapshot(self.epoch, list(self.sync_times),
+                        [p.tolist() for p in self.peer.policies[:self.epoch + 1]],
+                        [v.tolist() for v in self.visits], transitions.tolist(),
+                        reward_sums.tolist(), int(total), *self.origins, messages)
+
+    def _synced_messages(self) -> list[msg.Message]:
+        """The epoch's requests and counts accepted here."""
+        return [*(msg.SyncRequest(self.epoch, o, self.tau) for o in sorted(self.requests)),
+                *(self.accepted[o] for o in sorted(self.accepted))]
+
+    def restore(self, snapshot: Snapshot) -> None:
+        """Become this peer as it was at the start of ``snapshot``'s epoch: its steps are
+        re-drawn (the randomness is a pure function of the seed, the peer and the step)
+        under the recorded policies up to each recorded pause, then the snapshot's
+        messages are applied as if received."""
+        peer, me = self.peer, self.peer.index
+        epoch = snapshot.epoch
+        if self.epoch != 0 or peer.index >= len(snapshot.steps):
+            raise ValueError("restore a fresh peer of the same run")
+        for k in range(epoch):
+            peer.begin_epoch(k, snapshot.policies[k], snapshot.visits[k])
+            peer.advance(snapshot.sync_times[k])
+            kept, _ = peer.cut_and_take(snapshot.sync_times[k])
+            if kept:
+                peer.sync_request()
+        if (int(peer.ints[STATE]) != snapshot.state[me]
+                or int(peer.ints[STEP]) != snapshot.steps[me]):
+            raise ValueError(f"the snapshot's history does not reproduce peer {me}: it "
+                             f"ends in state {snapshot.state[me]} after "
+                             f"{snapshot.steps[me]} steps, the replay after {peer.ints[STEP]}")
+        peer.policies = [np.asarray(p, dtype=np.int64) for p in snapshot.policies]
+        peer.transitions = np.asarray(snapshot.transitions, dtype=np.int64)
+        peer.reward_sums = np.asarray(snapshot.reward_sums, dtype=np.float64)
+        peer.total = snapshot.total
+        peer.begin_epoch(epoch, peer.policies[epoch], snapshot.visits[epoch])
+        peer._new_epoch(epoch)
+        start = snapshot.sync_times[-1] if epoch else 0.0
+        self.epoch, self.sync_times = epoch, list(snapshot.sync_times)
+        self.steps, self.clock = list(snapshot.steps), list(snapshot.clock)
+        self.state = list(snapshot.state)
+        self.visits = [np.asarray(v, dtype=np.int64) for v in snapshot.visits]
+        self.round = Round(epoch, start, self.agents, self.horizon)
+        self.advanced = start
+        self._mark_start()
+
+    def absorb(self, sender: int, snapshot: Snapshot) -> None:
+        """Apply a neighbour's snapshot messages that are new here (the rest: ignored)."""
+        for message in snapshot.messages:
+            if message.agent != self.peer.index:
+                # too early or already past here: a later snapshot brings what is missing
+                with contextlib.suppress(Invalid):
+                    self.accept(sender, message)
 
 
 def _same(a: msg.Counts, b: msg.Counts) -> bool:

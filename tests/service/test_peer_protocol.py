@@ -7,7 +7,7 @@ import math
 
 import numpy as np
 import pytest
-from peer_support import exchange, ledgers
+from peer_support import MemoryFleet, exchange, ledgers
 from service_support import small_plan
 
 import actorrl
@@ -70,3 +70,33 @@ def test_an_earlier_trigger_moves_the_pause():
         r.record(report)
     assert r.decision() == 20.0
     assert math.isinf(Round(0, 0.0, 1, 1.0).bound[0])
+
+
+def _ends_as_simulate(ledgers, plan, topology="complete"):
+    reports = [ledger.peer.finish() for ledger in ledgers]
+    res = actorrl.simulate(riverswim(6), agents=plan.agents, horizon=plan.horizon, seed=1,
+                           engine="actors", mode="gossip", speeds=plan.speeds)
+    assert [_digest(ledger.peer) for ledger in ledgers] == res.details["peer_digests"]
+    assert [r.steps for r in reports] == res.steps.tolist()
+    assert [r.triggers for r in reports] == res.triggers.tolist()
+    np.testing.assert_allclose([r.regret for r in reports], res.regret, rtol=0, atol=1e-9)
+    np.testing.assert_allclose([r.pseudo_regret for r in reports], res.pseudo_regret,
+                               rtol=0, atol=1e-9)
+
+
+@pytest.mark.parametrize("lost", [0, 2])
+@pytest.mark.parametrize("moment", ["reports", "paused", "synced"])
+def test_a_lost_peer_replaced_from_its_neighbours_ends_as_simulate(lost, moment):
+    """Peer ``lost`` is lost in epoch 7 (while reports fly, paused before the counts
+    are all in, or just synced) with what was in flight to it; its replacement re-draws
+    its steps from the neighbours' history and the run ends as the uninterrupted one."""
+    plan = small_plan(agents=4, horizon=500.0, speeds=[1.0, 2.5, 0.7, 1.3])
+    fleet = MemoryFleet(plan, LINE)
+    at = {"reports": lambda ls: ls[lost].epoch == 7,
+          "paused": lambda ls: ls[lost].epoch == 7 and ls[lost].tau is not None,
+          "synced": lambda ls: ls[lost].epoch == 7 and ls[lost].peer.synced}[moment]
+    fleet.run(at)
+    fleet.replace(lost)
+    fleet.run()
+    assert all(ledger.over for ledger in fleet.ledgers)
+    _ends_as_simulate(fleet.ledgers, plan)
