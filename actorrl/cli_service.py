@@ -165,6 +165,9 @@ def peer(
     agents: Annotated[int | None, typer.Option(help="Fleet size M (one of the scenario's).")
                       ] = None,
     seed: Annotated[int | None, typer.Option(help="Seed (one of the scenario's).")] = None,
+    replace: Annotated[bool, typer.Option(
+        "--replace", help="Take over peer --id of a running fleet after its process was "
+                          "lost: restore it from its neighbours and go on.")] = False,
 ) -> None:
     """Run a gossip peer process: dist-UCRL with no server, over HTTP between peers."""
     from actorrl.service.peer import PeerError, run_peer
@@ -202,7 +205,7 @@ def peer(
         fail("peers run dist-UCRL with the paper's trigger and no simulated latency")
     try:
         summary = asyncio.run(run_peer(plan, peer_id, (host, port), neighbors, secret,
-                                       seconds_per_step))
+                                       seconds_per_step, replace=replace))
     except PeerError as exc:
         typer.echo(f"error: {exc}", err=True)
         raise typer.Exit(1) from None

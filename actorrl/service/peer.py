@@ -229,6 +229,7 @@ async def run_peer(plan: RunPlan, index: int, listen: tuple[str, int],
     clock = WallClock(seconds_per_unit,
                       time.monotonic() - ledger.round.start * seconds_per_unit)
     seen, since = (ledger.epoch, ledger.tau), time.monotonic()
+    pulled = since
     try:
         while True:
             if failures:
@@ -240,13 +241,18 @@ async def run_peer(plan: RunPlan, index: int, listen: tuple[str, int],
             if peer.synced:
                 ledger.next_epoch()
                 continue
-            if replace and (ledger.epoch, ledger.tau) == seen and time.monotonic() > since + 0.5:
+            now = time.monotonic()
+            if (ledger.epoch, ledger.tau) != seen:
+                seen, since = (ledger.epoch, ledger.tau), now
+            elif now > since + patience:
+                raise PeerError(f"no progress in epoch {ledger.epoch} for {patience:g} s: "
+                                f"waiting for peers {ledger.waiting_for()}; are they all "
+                                "running, and is the graph of --peers connected?")
+            elif replace and now > pulled + 0.5:
                 # messages sent to the lost process are gone: ask the neighbours again
                 for v, snapshot in (await fetch_snapshots(session, neighbors, token)).items():
                     ledger.absorb(v, snapshot)
-                since = time.monotonic()
-            elif (ledger.epoch, ledger.tau) != seen:
-                seen, since = (ledger.epoch, ledger.tau), time.monotonic()
+                pulled = now
             await asyncio.sleep(tick)
         while sends:  # deliver what is still in flight (forwarded reports of the end)
             await asyncio.wait(set(sends))

@@ -212,6 +212,14 @@ class Ledger:
             return report.trigger == trigger
         return report.time < trigger if trigger is not None else report.time <= self.advanced
 
+    def waiting_for(self) -> list[int]:
+        """The peers whose reports (or, once paused, counts) this peer still lacks."""
+        if self.tau is None:
+            first = self.round.candidate()
+            return [o for o in range(self.agents)
+                    if self.round.trigger[o] is None and self.round.bound[o] < first]
+        return [o for o in range(self.agents) if o not in self.accepted]
+
     def _report(self, report: Reached) -> None:
         self.round.record(report)
         if report.trigger is None:

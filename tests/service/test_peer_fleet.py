@@ -251,3 +251,81 @@ def test_peer_processes_end_exactly_as_simulate_gossip(tmp_path):
         assert out.strip() == (
             f"peer {i}: {res.sync_rounds} sync rounds, {res.steps[i]} steps, regret "
             f"{res.regret[i, -1]:.1f}, digest {res.details['peer_digests'][i][:16]}")
+
+
+# -- replacement of a lost peer ---------------------------------------------------------------
+async def test_a_lost_peer_task_replaced_over_http_ends_as_simulate():
+    plan = small_plan(agents=3, horizon=HORIZON)
+    ports = free_ports(3)
+    tasks = fleet(plan, ports, LINE)
+    async with aiohttp.ClientSession() as session:
+        while (await epoch_of(session, ports[1]) or 0) < 10:
+            await asyncio.sleep(0.01)
+    tasks[1].cancel()  # the middle peer of the line: its server and sends go
+    await asyncio.gather(tasks[1], return_exceptions=True)
+    tasks[1] = asyncio.ensure_future(peer_service.run_peer(
+        plan, 1, ("127.0.0.1", ports[1]),
+        {j: f"http://127.0.0.1:{ports[j]}" for j in LINE[1]}, TOKEN, 2e-3, replace=True))
+    summaries = await asyncio.wait_for(asyncio.gather(*tasks), 120)
+    assert_equals_simulate(summaries, expected(3, HORIZON))
+
+
+def test_a_killed_peer_process_replaced_ends_as_simulate(tmp_path):
+    """SIGKILL of peer 1 mid-run (the middle of the line); ``actorrl peer --replace``
+    started in its place: every peer prints what the uninterrupted run ends with."""
+    path = tmp_path / "peers.toml"
+    path.write_text(SCENARIO)
+    ports = free_ports(3)
+    cli = str(Path(sys.executable).parent / "actorrl")
+    env = {**os.environ, "ACTORRL_TOKEN": TOKEN}
+
+    def start(i, *extra):
+        return subprocess.Popen(
+            [cli, "peer", "-s", str(path), "--id", str(i), "--listen", f"127.0.0.1:{ports[i]}",
+             "--peers", ",".join(f"{j}=127.0.0.1:{ports[j]}" for j in LINE[i]),
+             "--seconds-per-step", "0.002", *extra],
+            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
+
+    processes = [start(i) for i in range(3)]
+
+    async def wait_for_epoch(epoch):
+        async with aiohttp.ClientSession() as session:
+            while (await epoch_of(session, ports[1]) or 0) < epoch:
+                await asyncio.sleep(0.02)
+
+    asyncio.run(asyncio.wait_for(wait_for_epoch(20), 120))
+    processes[1].kill()
+    processes[1].wait()
+    processes[1] = start(1, "--replace")
+    outputs = [p.communicate(timeout=240) for p in processes]
+    assert all(p.returncode == 0 for p in processes), [err for _, err in outputs]
+    res = actorrl.simulate(riverswim(6), agents=3, horizon=1500, seed=0, engine="actors",
+                           mode="gossip", topology="line")
+    for i, (out, _) in enumerate(outputs):
+        assert out.strip() == (
+            f"peer {i}: {res.sync_rounds} sync rounds, {res.steps[i]} steps, regret "
+            f"{res.regret[i, -1]:.1f}, digest {res.details['peer_digests'][i][:16]}")
+
+
+# -- misconfigured fleets end with a clear error ------------------------------------------------
+async def test_a_refusing_neighbour_ends_the_peer_with_a_clear_error():
+    """Peer 1 does not list peer 0 back (a wrong --peers): it refuses 0's posts with 403,
+    and peer 0 stops with an error naming it instead of waiting for ever."""
+    plan = small_plan(agents=2, horizon=50.0)
+    ports = free_ports(2)
+    zero = asyncio.ensure_future(peer_service.run_peer(
+        plan, 0, ("127.0.0.1", ports[0]), {1: f"http://127.0.0.1:{ports[1]}"}, TOKEN, 1e-3))
+    one = asyncio.ensure_future(peer_service.run_peer(
+        plan, 1, ("127.0.0.1", ports[1]), {}, TOKEN, 1e-3, patience=5.0))
+    try:
+        await asyncio.wait_for(zero, 120)
+    except peer_service.PeerError as exc:
+        assert "refused a message" in str(exc) and "not a neighbour" in str(exc)
+    else:
+        raise AssertionError("peer 0 finished against a neighbour that refuses it")
+    try:
+        await asyncio.wait_for(one, 120)
+    except peer_service.PeerError as exc:  # it never hears from peer 0
+        assert "waiting for peers [0]" in str(exc) and "connected" in str(exc)
+    else:
+        raise AssertionError("peer 1 finished without peer 0's reports")
