@@ -270,7 +270,6 @@ class Ledger:
             return False  # not false of this peer (which sends its own reports)
         if not rnd.check(report) or (rnd is self.round and self.tau is not None):
             return False  # nothing new, or the pause is fixed: it changes nothing
-            return False
         rnd.record(report)
         self.peer.outbox.extend((v, report) for v in self.peer.neighbors if v != sender)
         if rnd is self.round:

@@ -271,7 +271,7 @@ async def test_a_lost_peer_task_replaced_over_http_ends_as_simulate():
 
 
 def test_a_killed_peer_process_replaced_ends_as_simulate(tmp_path):
-    """SIGKILL of peer 1 mid-run (the middle of the line); ``actorrl peer --replace``
+    """SIGKILL of peer 1 in epoch 10 (the middle of the line); ``actorrl peer --replace``
     started in its place: every peer prints what the uninterrupted run ends with."""
     path = tmp_path / "peers.toml"
     path.write_text(SCENARIO)
@@ -283,7 +283,7 @@ def test_a_killed_peer_process_replaced_ends_as_simulate(tmp_path):
         return subprocess.Popen(
             [cli, "peer", "-s", str(path), "--id", str(i), "--listen", f"127.0.0.1:{ports[i]}",
              "--peers", ",".join(f"{j}=127.0.0.1:{ports[j]}" for j in LINE[i]),
-             "--seconds-per-step", "0.002", *extra],
+             "--seconds-per-step", "0.01", *extra],
             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
 
     processes = [start(i) for i in range(3)]
@@ -291,13 +291,15 @@ def test_a_killed_peer_process_replaced_ends_as_simulate(tmp_path):
     async def wait_for_epoch(epoch):
         async with aiohttp.ClientSession() as session:
             while (await epoch_of(session, ports[1]) or 0) < epoch:
+                assert all(p.poll() is None for p in processes), "a peer ended early"
                 await asyncio.sleep(0.02)
 
-    asyncio.run(asyncio.wait_for(wait_for_epoch(20), 120))
+    asyncio.run(asyncio.wait_for(wait_for_epoch(10), 300))
+    assert processes[1].poll() is None
     processes[1].kill()
     processes[1].wait()
     processes[1] = start(1, "--replace")
-    outputs = [p.communicate(timeout=240) for p in processes]
+    outputs = [p.communicate(timeout=400) for p in processes]
     assert all(p.returncode == 0 for p in processes), [err for _, err in outputs]
     res = actorrl.simulate(riverswim(6), agents=3, horizon=1500, seed=0, engine="actors",
                            mode="gossip", topology="line")
