@@ -38,6 +38,16 @@ FULL = 2
 """The undo buffer is full: grow it and call again."""
 
 
+@nb.njit(cache=True, inline="always")
+def duration(kind: int, step_ticks: float, speed: float, sigma: float, seed: int, agent: int,
+             step: int) -> float:
+    """Agent ``agent``'s ``step``-th step in ticks: ``step_ticks`` for constant durations
+    (exact), else its random draw."""
+    if kind == CONSTANT:
+        return step_ticks
+    return step_duration(kind, speed, sigma, seed, agent, step)
+
+
 @nb.njit(cache=True)
 def run_chunk(
     cdf: np.ndarray,
@@ -102,10 +112,7 @@ def run_chunk(
         if k == capacity:
             status = FULL
             break
-        if kind == CONSTANT:
-            completion = t + tick
-        else:
-            completion = t + step_duration(kind, speed, sigma, seed, agent, n + 1)
+        completion = t + duration(kind, tick, speed, sigma, seed, agent, n + 1)
         if completion > until:
             break
         while c < n_check and checkpoints[c] < completion:
