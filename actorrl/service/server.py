@@ -449,7 +449,7 @@ class CoordinatorService:
             self.positions[agent] = position
             self.transport.uploaded(agent)
         self.replies.add(key)
-        self._count(message, len(raw))
+        self._count(message, len(raw) - _state_size(envelope.state))
         self.transport.inbox.put(message)
         self.live.received(agent, message)
         return _json(api.Ack(True))
@@ -543,6 +543,12 @@ class CoordinatorService:
 
 def api_counters() -> dict[str, dict[str, int]]:
     return {"messages": {}, "bytes": {}, "control": {}}
+
+
+def _state_size(state: msg.AgentState | None) -> int:
+    """Bytes of an envelope's ``"state"`` member: the service's resumption data, which the
+    accounting leaves out of the modelled algorithm's bytes."""
+    return 0 if state is None else len(b',"state":') + len(msgspec.json.encode(state))
 
 
 def _decode(raw: bytes, kind):

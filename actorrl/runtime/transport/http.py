@@ -26,7 +26,7 @@ ENDPOINTS = {msg.Progress: "progress", msg.SyncRequest: "sync", msg.Counts: "cou
              msg.Report: "report"}
 
 
-class Envelope(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
+class Envelope(msgspec.Struct, frozen=True, forbid_unknown_fields=True, omit_defaults=True):
     """An agent's message and the event it answers; an upload (:class:`Counts`) carries
     the agent's position after it (``state``), from which a replacement process goes on."""
 
