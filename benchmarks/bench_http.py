@@ -72,14 +72,20 @@ def part1(horizon: float) -> None:
               f"{requests / seconds:>11.0f} {seconds:>7.2f}")
 
 
+def fleet_scenario(directory: Path, agents: int, horizon: float) -> Path:
+    """A scenario file serving one dist-UCRL run of ``agents`` agents on RiverSwim-6."""
+    path = directory / "fleet.toml"
+    path.write_text(
+        f'name = "fleet"\n[environment]\nkind = "riverswim"\n[run]\n'
+        f'algorithms = ["dist-ucrl"]\nagents = [{agents}]\nseeds = 1\n'
+        f'horizon = {horizon}\nengine = "actors"\n')
+    return path
+
+
 def part2(horizon: float, seeds: int) -> None:
     agents = 16
     with tempfile.TemporaryDirectory() as tmp:
-        path = Path(tmp) / "fleet.toml"
-        path.write_text(
-            f'name = "fleet"\n[environment]\nkind = "riverswim"\n[run]\n'
-            f'algorithms = ["dist-ucrl"]\nagents = [{agents}]\nseeds = 1\n'
-            f'horizon = {horizon}\nengine = "actors"\n')
+        path = fleet_scenario(Path(tmp), agents, horizon)
         env = {**os.environ, "ACTORRL_TOKEN": secrets.token_urlsafe(16)}
         start = time.perf_counter()
         server = subprocess.Popen([CLI, "serve", "-s", str(path), "--port", "0"], env=env,
@@ -104,11 +110,7 @@ def part2(horizon: float, seeds: int) -> None:
 def part3(horizon: float, agents: int) -> None:
     token = secrets.token_urlsafe(16)
     with tempfile.TemporaryDirectory() as tmp:
-        path = Path(tmp) / "fleet.toml"
-        path.write_text(
-            f'name = "fleet"\n[environment]\nkind = "riverswim"\n[run]\n'
-            f'algorithms = ["dist-ucrl"]\nagents = [{agents}]\nseeds = 1\n'
-            f'horizon = {horizon}\nengine = "actors"\n')
+        path = fleet_scenario(Path(tmp), agents, horizon)
         env = {**os.environ, "ACTORRL_TOKEN": token}
         start = time.perf_counter()
         server = subprocess.Popen([CLI, "serve", "-s", str(path), "--port", "0",
