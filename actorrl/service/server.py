@@ -380,6 +380,8 @@ class CoordinatorService:
                         break
                 else:
                     reader.cancel()
+        except ConnectionResetError:  # the agent's end went away mid-send: it reconnects
+            pass
         finally:
             self.connected.discard(agent)
             sockets.discard(ws)
