@@ -22,9 +22,7 @@ import asyncio
 import contextlib
 import hmac
 import json
-import math
 import os
-import secrets
 import signal
 import time
 from collections import Counter
@@ -33,7 +31,6 @@ from pathlib import Path
 import msgspec
 from aiohttp import WSMsgType, web
 
-from actorrl.kernels import chunk
 from actorrl.runtime import messages as msg
 from actorrl.runtime.plan import RunPlan
 from actorrl.runtime.transport.base import Accounting
@@ -42,10 +39,10 @@ from actorrl.service import api, live
 from actorrl.service.bounds import agent_bounds
 from actorrl.service.grants import Grants
 from actorrl.service.limits import AgentSlots, RateLimit, quiet_bad_requests
+from actorrl.service.membership import AGENT_KEY, Membership
 from actorrl.service.store import StateStore
 
 MAX_BODY = 1 << 20
-AGENT_KEY = "X-Agent-Key"
 KILL_AFTER_CUT = "ACTORRL_FAULT_KILL_AFTER_CUT"  # an epoch: die once its cut is saved
 HOLD_SECONDS = 2.0  # a slot's holder is live while connected or heard from this recently
 RESTART_SEQ = 1_000_000_000  # event numbers of the n-th restart start at n * RESTART_SEQ
@@ -71,10 +68,6 @@ class CoordinatorService:
         self.coordinator = plan.coordinator(self.transport, agent_timeout)
         self.store = StateStore(state) if state is not None else None
         self.joined: set[int] = set()
-        self.keys: dict[int, str] = {}  # agent -> the key of the process holding its slot
-        self.retired: dict[str, int] = {}  # keys of processes that were taken over
-        self.positions: dict[int, msg.AgentState] = {}  # after each agent's last upload
-        self.replacements: Counter = Counter()
         self.once: set[tuple[int, int, str]] = set()  # (agent, epoch, kind) of one-offs
         self.last_seen: dict[int, float] = {}
         self.connected: set[int] = set()
@@ -94,6 +87,9 @@ class CoordinatorService:
         self.coordinator.on_sync = self._synced
         if self.store is not None:
             self._load()
+        self.members = Membership(plan, self.store)
+        self.keys, self.replacements = self.members.keys, self.members.replacements
+        self.joined.update(self.keys)  # after a restart the members rejoin with their keys
         self.live = live.FleetMonitor(plan, self.coordinator, resumed=self.resume is not None)
 
     # -- durable state ---------------------------------------------------------------------
@@ -108,9 +104,6 @@ class CoordinatorService:
         self.restarts = int(store.get("restarts", "-1")) + 1
         store.put("restarts", str(self.restarts))
         self.transport.next_seq = [self.restarts * RESTART_SEQ + 1] * self.plan.agents
-        self.keys = store.members()
-        self.joined = set(self.keys)  # they will rejoin with their keys
-        self.positions = store.positions()
         snapshot = store.snapshot(self.plan.n_states, self.plan.n_actions)
         if snapshot is not None:
             snapshot["uploads"] = store.uploads(snapshot["epoch"])
@@ -241,63 +234,41 @@ class CoordinatorService:
         reconnection; a join naming a silent agent's id without its key takes it over."""
         body = _decode(await request.read(), api.JoinRequest)
         given = request.headers.get(AGENT_KEY)
+        members = self.members
         resume, takeover = None, False
         if body.agent is None:
-            free = [i for i in range(self.plan.agents) if i not in self.keys]
-            if not free:
-                raise api.Invalid(409, f"the fleet of {self.plan.agents} agents is full; to "
-                                       "replace an agent whose process died, join with its "
-                                       "id (actorrl agent --agent ID)")
-            agent = free[0]
-            key = self._give_slot(agent)
+            agent = members.free_slot()
+            key = members.admit(agent)
         else:
             agent = body.agent
             if not 0 <= agent < self.plan.agents:
                 raise api.Invalid(422, f"agent must be in 0..{self.plan.agents - 1}, got "
                                        f"{agent}")
             self._refuse_lost(agent)
-            held = self.keys.get(agent)
-            if held is None:
-                key = self._give_slot(agent)
-            elif given is not None and hmac.compare_digest(given, held):
-                key = held  # the same process, reconnecting
-            elif given is not None and self.retired.get(given) == agent:
-                raise api.Invalid(409, f"agent {agent} was taken over by a replacement "
-                                       "process: this process must stop")
+            if agent not in members.keys:
+                key = members.admit(agent)
+            elif members.holds(agent, given):
+                key = given  # the same process, reconnecting
             elif self._live(agent):
                 raise api.Invalid(409, f"agent {agent} is held by a live process "
                                        f"({self._contact(agent)}); a replacement can take "
                                        f"the slot once it has been silent for "
                                        f"{self.hold_seconds:g} s")
-            else:
-                key, resume = self._take_over(agent)
+            else:  # its process died: the new one goes on from the agent's last upload
+                key, resume = members.take_over(agent)
                 takeover = True
+                resent = self.transport.replace(agent)
+                control = self.transport.accounting.control_messages
+                control["replay"] = control.get("replay", 0) + resent
+        self.joined.add(agent)
         self._seen(agent)
         self.live.joined(agent, takeover)
         if len(self.joined) == self.plan.agents and self.task is None:
             self._start()
         return _json(api.JoinResponse(agent, self.plan, key, resume))
 
-    def _give_slot(self, agent: int) -> str:
-        """Give agent ``agent``'s slot to a new process (persisted before the answer)."""
-        key = secrets.token_urlsafe(18)
-        if self.store is not None:
-            self.store.save_member(agent, key)
-        self.keys[agent] = key
-        self.joined.add(agent)
-        return key
-
-    def _take_over(self, agent: int) -> tuple[str, msg.AgentState | None]:
-        """A replacement for a silent agent: its position and the events since."""
-        self.retired[self.keys[agent]] = agent
-        key = self._give_slot(agent)
-        self.replacements[agent] += 1
-        resent = self.transport.replace(agent)
-        control = self.transport.accounting.control_messages
-        control["replay"] = control.get("replay", 0) + resent
-        return key, self.positions.get(agent)
-
     def _live(self, agent: int) -> bool:
+        """The slot's holder is connected, or was heard from within ``hold_seconds``."""
         seen = self.last_seen.get(agent)
         return (agent in self.connected or self.polls.used[agent] > 0
                 or (seen is not None and time.time() - seen < self.hold_seconds))
@@ -306,20 +277,6 @@ class CoordinatorService:
         if agent in self.connected or self.polls.used[agent]:
             return "connected"
         return f"last contact {time.time() - self.last_seen.get(agent, 0.0):.1f} s ago"
-
-    def _check_key(self, request: web.Request, agent: int) -> None:
-        """Only the process holding agent ``agent``'s slot may speak for it."""
-        if agent not in self.keys:
-            raise api.Invalid(409, f"agent {agent} has not joined: POST /v1/join first")
-        given = request.headers.get(AGENT_KEY)
-        if given is None:
-            raise api.Invalid(401, f"missing agent key: send the key your join returned as "
-                                   f"'{AGENT_KEY}: KEY'")
-        if not hmac.compare_digest(given, self.keys[agent]):
-            if self.retired.get(given) == agent:
-                raise api.Invalid(409, f"agent {agent} was taken over by a replacement "
-                                       "process: this process must stop")
-            raise api.Invalid(403, f"wrong agent key for agent {agent}")
 
     def _start(self) -> None:
         self.task = asyncio.get_running_loop().create_task(self._run())
@@ -416,7 +373,7 @@ class CoordinatorService:
         agent = envelope.agent
         if agent >= self.plan.agents:
             raise api.Invalid(422, f"agent must be in 0..{self.plan.agents - 1}, got {agent}")
-        self._check_key(request, agent)
+        self.members.check_key(agent, request.headers.get(AGENT_KEY))
         self._refuse_lost(agent)
         if getattr(message, "agent", agent) != agent:
             raise api.Invalid(409, f"the envelope says agent {agent} but the message says "
@@ -444,11 +401,11 @@ class CoordinatorService:
                 self.uploads.add(upload)  # one upload per (agent, epoch), whatever it answers
                 self.replies.add(key)
                 return _json(api.Ack(True, duplicate=True))
-            position = self._position(message, envelope.state)
+            position = self.members.position(message, envelope.state)
             if self.store is not None:
                 self.store.save_upload(message, position)
             self.uploads.add(upload)
-            self.positions[agent] = position
+            self.members.positions[agent] = position
             self.transport.uploaded(agent)
         self.replies.add(key)
         self._count(message, len(raw) - _state_size(envelope.state))
@@ -484,29 +441,6 @@ class CoordinatorService:
         return web.json_response(api.openapi(self.plan, max_poll=self.max_poll))
 
     # -- helpers ---------------------------------------------------------------------------
-    def _position(self, counts: msg.Counts, state: msg.AgentState | None) -> msg.AgentState:
-        """Check an upload's position against what the service knows (raise 422 if it is
-        missing, 409 if it does not follow from the agent's uploads)."""
-        if state is None:
-            raise api.Invalid(422, "an upload's envelope needs the agent's state after it "
-                                   "(field 'state'): a replacement process resumes from it")
-        before = self.positions.get(counts.agent)
-        steps = (before.ints[chunk.STEP] if before is not None else 0) + counts.steps
-        n = len(self.plan.checkpoints)
-        if (state.epoch != counts.epoch or len(state.ints) != chunk.N_INTS
-                or len(state.floats) != chunk.N_FLOATS or len(state.progress) != 4
-                or len(state.regret) != n or len(state.pseudo_regret) != n
-                or state.ints[chunk.STEP] != steps
-                or state.ints[chunk.AGENT] != counts.agent
-                or state.ints[chunk.SEED] != self.plan.seed
-                or not 0 <= state.ints[chunk.STATE] < self.plan.n_states
-                or state.triggers < 0 or state.wasted_steps < 0
-                or not all(map(math.isfinite, [*state.floats, *state.progress]))):
-            raise api.Invalid(409, f"the upload's agent state does not follow from agent "
-                                   f"{counts.agent}'s uploads (epoch {counts.epoch}, "
-                                   f"{steps} steps in all)")
-        return state
-
     def _agent_query(self, request: web.Request) -> tuple[int, int]:
         try:
             agent = int(request.query["agent"])
@@ -517,7 +451,7 @@ class CoordinatorService:
         if not 0 <= agent < self.plan.agents or after < 0:
             raise api.Invalid(422, f"agent must be in 0..{self.plan.agents - 1} and after "
                                    ">= 0")
-        self._check_key(request, agent)
+        self.members.check_key(agent, request.headers.get(AGENT_KEY))
         self._refuse_lost(agent)
         last = self.transport.last_seq(agent)
         if after > last:
