@@ -1,4 +1,4 @@
-"""riverswim(): the DESIGN.md parameters entry by entry."""
+"""riverswim(): the documented parameters (Osband et al. 2013) entry by entry."""
 
 from __future__ import annotations
 
