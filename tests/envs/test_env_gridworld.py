@@ -1,4 +1,4 @@
-"""gridworld(): the four-room 7x7 grid of DESIGN.md."""
+"""gridworld(): the four-room 7x7 grid of docs/environments.md."""
 
 from __future__ import annotations
 

@@ -75,7 +75,7 @@ class OracleRun:
 
 
 def run(mdp, algorithm, agents, horizon, seed, period=0) -> OracleRun:
-    """Per-step lock-step simulation with the semantics of DESIGN.md."""
+    """Per-step lock-step simulation with the semantics of docs/concepts.md."""
     n_states, n_actions = mdp.n_states, mdp.n_actions
     counts = np.zeros((n_states, n_actions, n_states), dtype=np.int64)
     reward_sums = np.zeros((n_states, n_actions))
