@@ -8,7 +8,6 @@ import json
 import os
 import re
 import subprocess
-import sys
 import threading
 import time
 from pathlib import Path
@@ -18,6 +17,7 @@ import numpy as np
 import pytest
 from aiohttp import web
 from aiohttp.test_utils import TestClient, TestServer
+from process_support import CLI, SCENARIO
 from service_support import AUTH, TOKEN, small_plan
 
 from actorrl.runtime import messages as msg
@@ -305,28 +305,17 @@ async def read_event(response) -> dict:
 
 
 # -- serve ------------------------------------------------------------------------------------
-SCENARIO = """
-name = "fleet"
-[environment]
-kind = "riverswim"
-[run]
-algorithms = ["dist-ucrl"]
-agents = [2]
-seeds = 1
-horizon = 400
-"""
 
 
 @pytest.mark.parametrize("given", [True, False])
 def test_serve_prints_the_page_address(tmp_path, given):
     path = tmp_path / "fleet.toml"
-    path.write_text(SCENARIO)
+    path.write_text(SCENARIO.format(agents=2, horizon=400))
     env = {k: v for k, v in os.environ.items() if k != "ACTORRL_TOKEN"}
     if given:
         env["ACTORRL_TOKEN"] = TOKEN
-    server = subprocess.Popen([str(Path(sys.executable).parent / "actorrl"), "serve", "-s",
-                               str(path), "--port", "0"], stdout=subprocess.PIPE,
-                              stderr=subprocess.PIPE, text=True, env=env)
+    server = subprocess.Popen([*CLI, "serve", "-s", str(path), "--port", "0"],
+                              stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
     try:
         serving = server.stderr.readline()
         port = re.search(r"on http://127\.0\.0\.1:(\d+)", serving).group(1)
