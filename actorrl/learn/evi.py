@@ -10,7 +10,9 @@ maximisation ``max_{p in C(s, a)} p . u`` over the pair's set of plausible laws:
 * ``VALUE``: the single law ``p_hat`` (plain value iteration: the sampled MDP of PSRL).
 
 States are ranked by value with a stable sort (ties: lowest state index ranks higher).
-Each iteration costs O(S^2 A) plus one sort (times the Newton steps for ``KL``); ``u``
+Each iteration costs O(S^2 A) plus one sort (times the Newton steps for ``KL``); an L1
+ball of radius 2 or more holds the whole simplex and costs O(1), and when every ball does,
+no sort is needed (the best state is the lowest index of ``max u``); ``u``
 is shifted so that ``min u = 0``; the loop stops when ``span(u_{i+1} - u_i) < eps``;
 ties between actions go to the lowest index. Reaching ``max_iter`` is reported as a
 negative iteration count. ``extended_value_iteration`` is the ``L1`` case.
@@ -31,6 +33,9 @@ from actorrl.learn.klball import _kl_value
 
 DEFAULT_MAX_ITER = 100_000
 TIE_TOLERANCE = 1e-12
+COVERS_SIMPLEX = 2.0
+"""An L1 ball of this radius or more around a law holds every law (the L1 diameter of the
+simplex is 2): its inner maximisation is ``max u`` exactly."""
 
 
 @nb.njit(cache=True, inline="always")
@@ -39,10 +44,13 @@ def _optimistic_value(
 ) -> float:
     """``max p . u`` over laws within L1 distance ``radius`` of ``p_row`` (O(S)).
 
-    ``mass`` is ``p_row.sum()``: 1, or 0 for a pair without samples.
+    ``mass`` is ``p_row.sum()``: 1, or 0 for a pair without samples. A ball of radius 2
+    or more holds the whole simplex: its maximum is ``u[order[0]]``, returned as is (O(1)).
     """
     n = u.shape[0]
     best = order[0]
+    if radius >= COVERS_SIMPLEX:
+        return u[best]
     value = 0.0
     for s in range(n):  # strict IEEE order (no fastmath): same policy on every machine
         value += p_row[s] * u[s]
@@ -74,6 +82,10 @@ def optimistic_distribution(p_row: np.ndarray, radius: float, u: np.ndarray) -> 
     p = p_row.copy()
     best = order[0]
     add = min(1.0 - p_row[best], 0.5 * radius)
+    if radius >= COVERS_SIMPLEX:  # the whole simplex: all mass on the best state
+        p[:] = 0.0
+        p[best] = 1.0
+        return p
     p[best] += add
     excess = p.sum() - 1.0
     k = n - 1
@@ -129,17 +141,21 @@ def optimistic_iteration(
     nb.literally(kind)  # compiled once per kind: the branches below fold away
     n_states, n_actions = r_tilde.shape
     mass = np.empty((n_states, n_actions))
+    ranked = kind == BOX  # BOX ranks the states by value; L1 only for a ball < the simplex
     if kind == L1:
         for s in range(n_states):
             for a in range(n_actions):
                 mass[s, a] = p_hat[s, a].sum()
+                ranked |= radius[s, a] < COVERS_SIMPLEX
     u = np.zeros(n_states)
     u_next = np.empty(n_states)
     policy = np.zeros(n_states, dtype=np.int64)
     order = np.arange(n_states)
     for it in range(1, max_iter + 1):
-        if kind <= BOX:  # L1 and BOX rank the states by value
+        if ranked:
             order = np.argsort(-u, kind="mergesort")
+        elif kind == L1:  # only the best state counts: the sort's first, lowest index
+            order[0] = np.argmax(u)
         for s in range(n_states):
             best_value = 0.0
             best_action = 0

@@ -21,7 +21,7 @@ import math
 import numba as nb
 import numpy as np
 
-from actorrl.learn.evi import TIE_TOLERANCE
+from actorrl.learn.evi import COVERS_SIMPLEX, TIE_TOLERANCE
 
 
 @nb.njit(cache=True)
@@ -120,9 +120,11 @@ WIDE = 16
 def _sparse_value(indptr, next_states, p_nz, mass, i, radius, u, order, rank, row):
     """The L1 inner maximisation of pair ``i`` over its non-zeros, as the dense one
     (``row``: a zero vector of S entries, scratch space, left zero)."""
+    best = order[0]
+    if radius >= COVERS_SIMPLEX:  # the whole simplex, as in the dense loop
+        return u[best]
     lo = indptr[i]
     hi = indptr[i + 1]
-    best = order[0]
     value = 0.0
     p_best = 0.0
     for j in range(lo, hi):  # increasing next state: the dense summation order
@@ -180,20 +182,26 @@ def sparse_extended_value_iteration(
     empirical probabilities ``p_nz``: the same ``(policy, iterations, u)``."""
     n_states, n_actions = r_tilde.shape
     mass = np.zeros((n_states, n_actions))
+    ranked = False  # as in the dense loop: sort only for a ball smaller than the simplex
     for s in range(n_states):
         for a in range(n_actions):
             i = s * n_actions + a
             for j in range(indptr[i], indptr[i + 1]):
                 mass[s, a] += p_nz[j]
+            ranked |= d[s, a] < COVERS_SIMPLEX
     rank = np.empty(n_states, dtype=np.int64)
     row = np.zeros(n_states)
     u = np.zeros(n_states)
     u_next = np.empty(n_states)
     policy = np.zeros(n_states, dtype=np.int64)
+    order = np.arange(n_states)
     for it in range(1, max_iter + 1):
-        order = np.argsort(-u, kind="mergesort")
-        for k in range(n_states):
-            rank[order[k]] = k
+        if ranked:
+            order = np.argsort(-u, kind="mergesort")
+            for k in range(n_states):
+                rank[order[k]] = k
+        else:
+            order[0] = np.argmax(u)
         for s in range(n_states):
             best_value = 0.0
             best_action = 0

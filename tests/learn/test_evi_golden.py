@@ -1,7 +1,9 @@
-"""dist-UCRL's EVI stays bit for bit what it was before the inner step became pluggable.
+"""dist-UCRL's EVI stays bit for bit what it is: policy, iteration count and the bytes of ``u``.
 
-The expected values were recorded with the L1-only EVI that preceded
-``optimistic_iteration`` (policy, iteration count and a digest of the bytes of ``u``).
+The values were recorded with the L1-only EVI that preceded ``optimistic_iteration`` and
+re-recorded once when a ball of radius >= 2 (the whole simplex) began to return ``max u``
+without summing ``p . u``: that moved ``u`` by at most 1.8e-15 on three of these cases
+and left every policy and iteration count as it was.
 """
 
 from __future__ import annotations
@@ -30,13 +32,13 @@ def deterministic_counts(mdp, scale):
 GOLDEN = [  # env, scale, agents, iterations, digest, policy
     ("riverswim", 3, 1, 2, "11ea17fe90415fcf",
      [0, 0, 0, 0, 0, 1]),
-    ("riverswim", 1000, 4, 7, "7dcbfb91a5995db2",
+    ("riverswim", 1000, 4, 7, "81feb83d36d6e933",
      [0, 0, 0, 0, 1, 1]),
     ("riverswim", 100000, 16, 32, "61c0790eb2333b2e",
      [0, 0, 0, 1, 1, 1]),
-    ("gridworld", 3, 1, 2, "8ee1a8be088840b4",
+    ("gridworld", 3, 1, 2, "856d1c03aeabb3d0",
      [0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0]),
-    ("gridworld", 1000, 4, 9, "b5ea6fc88d889cbc",
+    ("gridworld", 1000, 4, 9, "b500bf4240d60d33",
      [0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 2, 3, 3, 1, 0, 0, 3, 0]),
     ("gridworld", 100000, 16, 20, "65190426dcca953b",
      [0, 2, 2, 2, 2, 0, 0, 1, 2, 0, 1, 0, 3, 3, 3, 1, 0, 0, 3, 0]),
@@ -44,8 +46,8 @@ GOLDEN = [  # env, scale, agents, iterations, digest, policy
 
 
 @pytest.mark.parametrize(("env", "scale", "agents", "iterations", "digest", "policy"), GOLDEN)
-def test_evi_is_bit_identical_to_the_l1_only_version(env, scale, agents, iterations, digest,
-                                                      policy):
+def test_evi_is_bit_identical_to_the_recorded_values(env, scale, agents, iterations, digest,
+                                                    policy):
     mdp = riverswim(6) if env == "riverswim" else gridworld()
     counts, rewards = deterministic_counts(mdp, scale)
     p_hat, r_tilde, d, eps = confidence_bounds(counts, rewards, agents, float(counts.sum()))
