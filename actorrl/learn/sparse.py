@@ -116,58 +116,6 @@ WIDE = 16
 """A pair with more non-zeros than this takes its excess mass along the global ranking."""
 
 
-@nb.njit(cache=True, inline="always")
-def _sparse_value(indptr, next_states, p_nz, mass, i, radius, u, order, rank, row):
-    """The L1 inner maximisation of pair ``i`` over its non-zeros, as the dense one
-    (``row``: a zero vector of S entries, scratch space, left zero)."""
-    best = order[0]
-    if radius >= COVERS_SIMPLEX:  # the whole simplex, as in the dense loop
-        return u[best]
-    lo = indptr[i]
-    hi = indptr[i + 1]
-    value = 0.0
-    p_best = 0.0
-    for j in range(lo, hi):  # increasing next state: the dense summation order
-        value += p_nz[j] * u[next_states[j]]
-        if next_states[j] == best:
-            p_best = p_nz[j]
-    add = min(1.0 - p_best, 0.5 * radius)
-    value += add * u[best]
-    excess = mass + add - 1.0
-    # the dense loop takes from the worst-ranked states first, never from the best (rank
-    # 0): along the ranking for a wide pair, else picking the pair's next states by
-    # decreasing rank, as many as the excess needs (usually one)
-    if excess > 0.0 and hi - lo > WIDE:
-        for j in range(lo, hi):
-            row[next_states[j]] = p_nz[j]
-        k = order.shape[0] - 1
-        while excess > 0.0 and k > 0:
-            state = order[k]
-            take = min(row[state], excess)
-            value -= take * u[state]
-            excess -= take
-            k -= 1
-        for j in range(lo, hi):
-            row[next_states[j]] = 0.0
-        return value
-    last = rank.shape[0]
-    while excess > 0.0:
-        pick = -1
-        pick_rank = 0
-        for j in range(lo, hi):
-            r = rank[next_states[j]]
-            if pick_rank < r < last:
-                pick = j
-                pick_rank = r
-        if pick < 0:
-            break
-        take = min(p_nz[pick], excess)
-        value -= take * u[next_states[pick]]
-        excess -= take
-        last = pick_rank
-    return value
-
-
 @nb.njit(cache=True)
 def sparse_extended_value_iteration(
     indptr: np.ndarray,
@@ -179,7 +127,11 @@ def sparse_extended_value_iteration(
     max_iter: int,
 ) -> tuple[np.ndarray, int, np.ndarray]:
     """:func:`~actorrl.learn.evi.extended_value_iteration` on a :func:`support` with the
-    empirical probabilities ``p_nz``: the same ``(policy, iterations, u)``."""
+    empirical probabilities ``p_nz``: the same ``(policy, iterations, u)``.
+
+    Each pair's inner maximisation is written out in the loop rather than called: passing
+    the arrays to a helper costs numba reference counting (measured: 6x the work itself on
+    Taxi's supports of one or two next states)."""
     n_states, n_actions = r_tilde.shape
     mass = np.zeros((n_states, n_actions))
     ranked = False  # as in the dense loop: sort only for a ball smaller than the simplex
@@ -190,7 +142,7 @@ def sparse_extended_value_iteration(
                 mass[s, a] += p_nz[j]
             ranked |= d[s, a] < COVERS_SIMPLEX
     rank = np.empty(n_states, dtype=np.int64)
-    row = np.zeros(n_states)
+    row = np.zeros(n_states)  # scratch: a wide pair's probabilities by state, left zero
     u = np.zeros(n_states)
     u_next = np.empty(n_states)
     policy = np.zeros(n_states, dtype=np.int64)
@@ -202,28 +154,74 @@ def sparse_extended_value_iteration(
                 rank[order[k]] = k
         else:
             order[0] = np.argmax(u)
+        best = order[0]
         for s in range(n_states):
             best_value = 0.0
             best_action = 0
             for a in range(n_actions):
-                q = r_tilde[s, a] + _sparse_value(indptr, next_states, p_nz, mass[s, a],
-                                                  s * n_actions + a, d[s, a], u, order,
-                                                  rank, row)
+                i = s * n_actions + a
+                radius = d[s, a]
+                if radius >= COVERS_SIMPLEX:  # the whole simplex, as in the dense loop
+                    value = u[best]
+                else:  # the dense inner maximisation over the pair's non-zeros
+                    lo = indptr[i]
+                    hi = indptr[i + 1]
+                    value = 0.0
+                    p_best = 0.0
+                    for j in range(lo, hi):  # increasing next state: the dense order
+                        value += p_nz[j] * u[next_states[j]]
+                        if next_states[j] == best:
+                            p_best = p_nz[j]
+                    add = min(1.0 - p_best, 0.5 * radius)
+                    value += add * u[best]
+                    excess = mass[s, a] + add - 1.0
+                    # the dense loop takes from the worst-ranked states first, never from
+                    # the best (rank 0): along the ranking for a wide pair, else picking
+                    # the pair's next states by decreasing rank, as many as needed
+                    if excess > 0.0 and hi - lo > WIDE:
+                        for j in range(lo, hi):
+                            row[next_states[j]] = p_nz[j]
+                        k = n_states - 1
+                        while excess > 0.0 and k > 0:
+                            state = order[k]
+                            take = min(row[state], excess)
+                            value -= take * u[state]
+                            excess -= take
+                            k -= 1
+                        for j in range(lo, hi):
+                            row[next_states[j]] = 0.0
+                    else:
+                        last = n_states
+                        while excess > 0.0:
+                            pick = -1
+                            pick_rank = 0
+                            for j in range(lo, hi):
+                                r = rank[next_states[j]]
+                                if pick_rank < r < last:
+                                    pick = j
+                                    pick_rank = r
+                            if pick < 0:
+                                break
+                            take = min(p_nz[pick], excess)
+                            value -= take * u[next_states[pick]]
+                            excess -= take
+                            last = pick_rank
+                q = r_tilde[s, a] + value
                 if a == 0 or q > best_value + TIE_TOLERANCE * (1.0 + abs(best_value)):
                     best_value = q
                     best_action = a
             u_next[s] = best_value
             policy[s] = best_action
-        lo = np.inf
-        hi = -np.inf
+        low = np.inf
+        high = -np.inf
         for s in range(n_states):
             diff = u_next[s] - u[s]
-            lo = min(lo, diff)
-            hi = max(hi, diff)
+            low = min(low, diff)
+            high = max(high, diff)
         shift = u_next.min()
         for s in range(n_states):
             u[s] = u_next[s] - shift
-        if hi - lo < eps:
+        if high - low < eps:
             return policy, it, u
     return policy, -max_iter, u
 
