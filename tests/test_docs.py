@@ -34,6 +34,7 @@ import doctest
 import io
 import re
 import shlex
+import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -285,6 +286,39 @@ def test_shell_blocks_name_paths_that_exist(page):
     missing = [(block.line, path) for block in blocks(page) if block.lang in SHELLS
                for path in repository_paths(block.text) if not (ROOT / path).exists()]
     assert not missing, f"{page.name}: shell blocks name missing paths {missing}"
+
+
+def requirement_names(project: dict, requirements: list[str]) -> set[str]:
+    """The distribution names of ``requirements``, the project's own extras expanded."""
+    names: set[str] = set()
+    for requirement in requirements:
+        match = re.match(r"([A-Za-z0-9_.-]+)(?:\[([^\]]*)\])?", requirement)
+        assert match, requirement
+        name, extras = match.group(1).lower(), match.group(2)
+        if name == project["name"].lower():
+            for extra in (extras or "").split(","):
+                optional = project["optional-dependencies"][extra.strip()]
+                names |= requirement_names(project, optional)
+        else:
+            names.add(name)
+    return names
+
+
+def test_the_readme_names_what_the_quick_start_installs():
+    """The README's paragraph on the first install names every package of the install and
+    of the test extra, and no optional package that neither pulls in."""
+    project = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]
+    installed = requirement_names(project, project["dependencies"]) | requirement_names(
+        project, project["optional-dependencies"]["test"])
+    optional = set().union(*(requirement_names(project, group) for group in
+                             project["optional-dependencies"].values()))
+    readme = (ROOT / "README.md").read_text()
+    paragraph = readme[readme.index("The first call creates"):].split("\n\n")[0]
+    words = set(re.findall(r"[a-z0-9][a-z0-9_.-]*[a-z0-9]", paragraph.lower()))
+    assert not installed - words, f"README.md does not name {sorted(installed - words)}"
+    assert not (optional & words) - installed, (
+        f"README.md names {sorted((optional & words) - installed)}, which the Quick start "
+        "does not install")
 
 
 @pytest.mark.parametrize("name", sorted(COMMANDS))
