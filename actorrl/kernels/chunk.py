@@ -79,6 +79,7 @@ def run_chunk(
     times_buffer: np.ndarray,
     transitions: np.ndarray,
     reward_sums: np.ndarray,
+    touched: np.ndarray,
     gain: float,
     checkpoints: np.ndarray,
     progress: np.ndarray,
@@ -91,8 +92,10 @@ def run_chunk(
     undo buffer. A step triggers when ``epoch_visits[s, a] * trigger_scale >= max(1, N_k(s, a)) *
     trigger_share`` for the pair it visited (dist-UCRL: scale ``M``, share 1; a scale of
     0 never triggers); integers, so the comparison is exact. ``epoch_visits`` counts the
-    epoch's tentative visits in place.
+    epoch's tentative visits in place. ``touched`` lists the step-table entries counted
+    since the last upload (:func:`new_touched`).
     """
+    mark = touched.shape[0] // 2 + 1  # see new_touched
     s = ints[STATE]
     n = ints[STEP]
     agent = ints[AGENT]
@@ -142,6 +145,10 @@ def run_chunk(
         states_buffer[k] = s
         times_buffer[k] = t
         k += 1
+        if touched[mark + j] == 0:  # first sample of entry j since the upload
+            touched[mark + j] = 1
+            touched[0] += 1
+            touched[touched[0]] = j
         transitions[j] += 1
         reward_sums[s, a] += r
         steps += 1.0
@@ -213,6 +220,70 @@ def cut_back(
     ints[BUFFERED] = 0
     floats[BUFFER_START] = floats[TIME]
     return keep
+
+
+def new_touched(entries: int) -> np.ndarray:
+    """An empty list of touched step-table entries for a table of ``entries`` entries:
+    ``touched[0]`` is the list's length ``m``, ``touched[1 : m + 1]`` the entries in the
+    order of their first sample, and ``touched[entries + 1 + j]`` is 1 while entry ``j``
+    is listed (so it is listed once)."""
+    return np.zeros(2 * entries + 1, dtype=np.int64)
+
+
+@nb.njit(cache=True)
+def take_touched(offsets: np.ndarray, next_states: np.ndarray, counts: np.ndarray,
+                 reward_sums: np.ndarray, touched: np.ndarray):
+    """:func:`take_positions` over the entries listed in ``touched`` only, in O(m log m)
+    for ``m`` touched entries: the same rows, pairs, sums and total, and the same reset
+    (of the touched entries and their pairs, the only non-zero ones), the list emptied."""
+    m = touched[0]
+    mark = touched.shape[0] // 2 + 1
+    entries = np.sort(touched[1:m + 1])  # pair-major, next states increasing
+    n_rows = 0
+    n_pairs = 0
+    last_pair = -1
+    for q in range(m):
+        j = entries[q]
+        if counts[j]:
+            n_rows += 1
+            pair = np.searchsorted(offsets, j, side="right") - 1
+            if pair != last_pair:
+                n_pairs += 1
+                last_pair = pair
+    rows = np.empty((n_rows, 4), dtype=np.int64)
+    pairs = np.empty((n_pairs, 2), dtype=np.int64)
+    sums = np.empty(n_pairs)
+    n_actions = reward_sums.shape[1]
+    k = 0
+    p = 0
+    total = 0
+    last_pair = -1
+    for q in range(m):
+        j = entries[q]
+        pair = np.searchsorted(offsets, j, side="right") - 1
+        s = pair // n_actions
+        a = pair % n_actions
+        count = counts[j]
+        if count:
+            total += count
+            rows[k, 0] = s
+            rows[k, 1] = a
+            rows[k, 2] = next_states[j]
+            rows[k, 3] = count
+            k += 1
+            if pair != last_pair:
+                pairs[p, 0] = s
+                pairs[p, 1] = a
+                sums[p] = reward_sums[s, a]
+                p += 1
+                last_pair = pair
+        counts[j] = 0
+        touched[mark + j] = 0
+    for q in range(m):  # after the sums are read: a pair may own several entries
+        pair = np.searchsorted(offsets, entries[q], side="right") - 1
+        reward_sums[pair // n_actions, pair % n_actions] = 0.0
+    touched[0] = 0
+    return rows, pairs, sums, total
 
 
 @nb.njit(cache=True)
@@ -293,8 +364,9 @@ def cut_and_take(
     reward_sums: np.ndarray,
     checkpoints: np.ndarray,
     progress: np.ndarray,
+    touched: np.ndarray,
 ):
-    """:func:`cut_back` at ``until``, then :func:`take_positions` (an agent's pause, in
+    """:func:`cut_back` at ``until``, then :func:`take_touched` (an agent's pause, in
     one call); returns how many buffered steps were kept and the sparse upload."""
     buffered = ints[BUFFERED]
     keep = 0
@@ -302,7 +374,8 @@ def cut_and_take(
         keep = cut_back(offsets, next_states, cdf, mean_rewards, bernoulli, policy, ints,
                         floats, until, states_buffer, times_buffer, transitions, reward_sums,
                         checkpoints, progress)
-    rows, pairs, sums, total = take_positions(offsets, next_states, transitions, reward_sums)
+    rows, pairs, sums, total = take_touched(offsets, next_states, transitions, reward_sums,
+                                            touched)
     return buffered, keep, rows, pairs, sums, total
 
 

@@ -96,6 +96,7 @@ class AgentCore:
         # the samples not uploaded yet (tentative ones included until a cut), counted by
         # step-table entry: memory for the MDP's non-zeros, not S x A x S
         self.delta_transitions = np.zeros(env.next_states.shape, dtype=np.int64)
+        self.touched = chunk.new_touched(env.next_states.shape[0])  # uploads: O(touched)
         self.delta_rewards = np.zeros((s, a))
         self.progress_log = np.zeros(4)
         self.regret = np.zeros(len(checkpoints))
@@ -130,7 +131,8 @@ class AgentCore:
                 self.policy, self.epoch_start, self.epoch_visits, self.trigger_scale,
                 self.trigger_share, self.ints, self.floats, until, final, self.states_buffer,
                 self.times_buffer,
-                self.delta_transitions, self.delta_rewards, env.gain, self.checkpoints,
+                self.delta_transitions, self.delta_rewards, self.touched, env.gain,
+                self.checkpoints,
                 self.progress_log, self.regret, self.pseudo_regret,
             )
             if status == chunk.TRIGGERED:
@@ -151,7 +153,7 @@ class AgentCore:
         """:meth:`cut`, then the samples not uploaded yet as a message (they are cleared),
         in one compiled call."""
         buffered, keep, rows, pairs, sums, steps = chunk.cut_and_take(
-            *self._cut_arguments(until))
+            *self._cut_arguments(until), self.touched)
         return self._kept(buffered, keep), msg.Counts(self.epoch, self.index, steps, rows,
                                                       pairs, sums)
 
