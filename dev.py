@@ -4,13 +4,16 @@
     python3 dev.py test   # ruff and the test suite
     python3 dev.py bench  # the benchmarks
 
-The first call creates ``.venv`` and installs the project with its test extra; later calls
-reinstall only when ``pyproject.toml`` changed. Extra arguments go to the underlying tool.
+The first call creates ``.venv`` and installs the project (editable) with the extras its
+task needs: ``run`` the command line and figures (``cli,plot``), ``test`` and ``bench`` the
+test extra (everything but Ray). Later calls reinstall only when ``pyproject.toml`` changed
+or the task needs an extra not installed yet. Extra arguments go to the underlying tool.
 """
 
 from __future__ import annotations
 
 import hashlib
+import json
 import os
 import subprocess
 import sys
@@ -23,6 +26,11 @@ BIN = VENV / ("Scripts" if os.name == "nt" else "bin")
 PYTHON = BIN / ("python.exe" if os.name == "nt" else "python")
 STAMP = VENV / ".installed"
 
+EXTRAS = {"run": ("cli", "plot"), "test": ("test",), "bench": ("test",)}
+"""The extras each task installs (``test`` includes ``cli``, ``http``, ``plot`` and
+``gymnasium``; Ray only comes with ``.[ray]`` or ``.[all]``)."""
+COVERS = {"test": {"cli", "http", "plot", "gymnasium"}}
+
 TASKS = {
     "run": [[str(BIN / "actorrl"), "run", "scenarios/paper-riverswim6.toml", "--out",
              "results/paper-riverswim6"]],
@@ -32,28 +40,43 @@ TASKS = {
 }
 
 
-def ensure_environment() -> None:
-    """Create ``.venv`` and install the project if missing or out of date."""
+def installed_extras(digest: str) -> set[str]:
+    """The extras the stamp says were installed from this ``pyproject.toml`` digest."""
+    try:
+        stamp = json.loads(STAMP.read_text())
+    except (OSError, ValueError):
+        return set()
+    if not isinstance(stamp, dict) or stamp.get("pyproject") != digest:
+        return set()
+    return set(stamp.get("extras", ()))
+
+
+def ensure_environment(task: str) -> None:
+    """Create ``.venv`` and install the project with ``task``'s extras (and those already
+    installed) if ``pyproject.toml`` changed or one of them is missing."""
     if sys.version_info < (3, 11):  # noqa: UP036 (dev.py may run on an older Python)
         sys.exit(f"actorrl needs Python 3.11 or newer; this is {sys.version.split()[0]}")
     digest = hashlib.sha256((ROOT / "pyproject.toml").read_bytes()).hexdigest()
-    if STAMP.exists() and STAMP.read_text() == digest:
+    have = installed_extras(digest)
+    covered = have.union(*(COVERS.get(extra, set()) for extra in have))
+    if set(EXTRAS[task]) <= covered:
         return
     if not PYTHON.exists():
         print("creating .venv ...", flush=True)
         venv.create(VENV, with_pip=True)
-    print("installing actorrl and its test extra into .venv ...", flush=True)
+    extras = ",".join(sorted(have | set(EXTRAS[task])))
+    print(f"installing actorrl[{extras}] into .venv ...", flush=True)
     pip = [str(PYTHON), "-m", "pip", "install", "--quiet", "--disable-pip-version-check"]
     subprocess.run([*pip, "--upgrade", "pip"], check=True)
-    subprocess.run([*pip, "-e", f"{ROOT}[test]"], check=True)
-    STAMP.write_text(digest)
+    subprocess.run([*pip, "-e", f"{ROOT}[{extras}]"], check=True)
+    STAMP.write_text(json.dumps({"pyproject": digest, "extras": sorted(have | set(EXTRAS[task]))}))
 
 
 def main(argv: list[str]) -> int:
     if not argv or argv[0] not in TASKS:
         print(__doc__)
         return 2
-    ensure_environment()
+    ensure_environment(argv[0])
     commands = TASKS[argv[0]]
     for i, command in enumerate(commands):
         extra = argv[1:] if i == len(commands) - 1 else []

@@ -1,22 +1,19 @@
-"""``actorrl serve`` and ``actorrl agent``: the HTTP coordinator and a remote agent."""
+"""``actorrl serve``, ``actorrl agent`` and ``actorrl peer``: the HTTP coordinator, a
+remote agent and a gossip peer (aiohttp and the runtime load inside the commands)."""
 
 from __future__ import annotations
 
-import asyncio
 import os
-import secrets
-import signal
-import sqlite3
 from pathlib import Path
-from typing import Annotated
+from typing import TYPE_CHECKING, Annotated
+from urllib.parse import urlsplit
 
-import msgspec
 import typer
 
-from actorrl.cli import app, fail
-from actorrl.config import RunConfig
-from actorrl.experiments import scenario as scenarios
-from actorrl.experiments import sweep
+from actorrl.cli import app, fail, first_run_notice
+
+if TYPE_CHECKING:
+    from actorrl.config import RunConfig
 
 TOKEN_ENV = "ACTORRL_TOKEN"
 
@@ -46,7 +43,15 @@ def serve(
     ] = 30.0,
 ) -> None:
     """Run an HTTP coordinator that remote agents join (see docs/http.md)."""
+    import asyncio
+    import secrets
+    import signal
+    import sqlite3
+
+    import msgspec
     from aiohttp import web
+
+    from actorrl.experiments import sweep
 
     from actorrl.service import live
     from actorrl.service.server import CoordinatorService
@@ -70,11 +75,18 @@ def serve(
         fail(f"--state {state}: cannot use it as the state file ({exc}); give the path of "
              "a new or earlier state file in a writable directory")
 
+    first_run_notice()
+
     async def main() -> None:
         runner = web.AppRunner(service.app(), access_log=None, shutdown_timeout=5.0)
         await runner.setup()
         site = web.TCPSite(runner, host, port)
-        await site.start()
+        try:
+            await site.start()
+        except OSError as exc:
+            await service.close()
+            await runner.cleanup()
+            fail(f"cannot listen on {host}:{port}: {exc.strerror or exc}")
         bound = site._server.sockets[0].getsockname()[1]
         typer.echo(f"serving {sweep.describe(run)} for {plan.agents} agents on "
                    f"http://{host}:{bound}", err=True)
@@ -122,16 +134,20 @@ def agent(
         help="Retries (exponential backoff) before giving the coordinator up.")] = 8,
 ) -> None:
     """Run a remote agent process that joins a coordinator and steps its own environment."""
+    import asyncio
+
     from actorrl.runtime.transport.http import ApiError, CoordinatorGone
     from actorrl.service.remote import run_agent
 
     secret = token or os.environ.get(TOKEN_ENV)
     if not secret:
         fail(f"a bearer token is required: pass --token or set ${TOKEN_ENV}")
-    if seconds_per_step < 0 or retries < 0:
+    if not seconds_per_step >= 0 or retries < 0:
         fail("--seconds-per-step and --retries must be >= 0")
+    base = coordinator_url(url)
+    first_run_notice()
     try:
-        report = asyncio.run(run_agent(url, secret, agent=agent_id,
+        report = asyncio.run(run_agent(base, secret, agent=agent_id,
                                        seconds_per_unit=seconds_per_step, retries=retries))
     except CoordinatorGone as exc:
         typer.echo(f"error: {exc}", err=True)
@@ -145,6 +161,9 @@ def agent(
 
 def _pick_run(path: Path, algorithm: str | None, agents: int | None,
               seed: int | None) -> RunConfig:
+    from actorrl.experiments import scenario as scenarios
+    from actorrl.experiments import sweep
+
     try:
         spec = scenarios.load(path)
     except scenarios.ScenarioError as exc:
@@ -184,13 +203,17 @@ def peer(
                           "lost: restore it from its neighbours and go on.")] = False,
 ) -> None:
     """Run a gossip peer process: dist-UCRL with no server, over HTTP between peers."""
+    import asyncio
+
+    import msgspec
+
     from actorrl.service.peer import PeerError, run_peer
     from actorrl.simulate import plan as plan_config
 
     secret = token or os.environ.get(TOKEN_ENV)
     if not secret:
         fail(f"a bearer token is required: pass --token or set ${TOKEN_ENV}")
-    if seconds_per_step <= 0:
+    if not seconds_per_step > 0:
         fail(f"--seconds-per-step must be > 0, got {seconds_per_step:g}")
     run = _pick_run(scenario, algorithm, agents, seed)
     host, port = _address("--listen", listen)
@@ -216,12 +239,15 @@ def peer(
              "least one")
     if plan.algorithm not in ("dist-ucrl", "ucrl2") or plan.speed_aware or plan.latency:
         fail("peers run dist-UCRL with the paper's trigger and no simulated latency")
+    first_run_notice()
     try:
         summary = asyncio.run(run_peer(plan, peer_id, (host, port), neighbors, secret,
                                        seconds_per_step, replace=replace))
     except PeerError as exc:
         typer.echo(f"error: {exc}", err=True)
         raise typer.Exit(1) from None
+    except OSError as exc:
+        fail(f"--listen {listen}: cannot listen there ({exc.strerror or exc})")
     typer.echo(f"peer {summary['peer']}: {summary['rounds']} sync rounds, "
                f"{summary['steps']} steps, regret {summary['regret']:.1f}, "
                f"digest {summary['digest'][:16]}")
@@ -232,3 +258,20 @@ def _address(flag: str, text: str) -> tuple[str, int]:
     if not host or not port.isdigit() or not 0 < int(port) < 65536:
         fail(f"{flag} wants HOST:PORT, got {text!r}")
     return host, int(port)
+
+
+def coordinator_url(text: str) -> str:
+    """``--url`` as a base URL: ``HOST:PORT`` gets ``http://``; other schemes, a missing
+    host, a bad port or a query are refused."""
+    url = text.strip()
+    if "://" not in url:
+        url = f"http://{url}"
+    parts = urlsplit(url)
+    try:
+        port = parts.port
+    except ValueError:
+        port = 0
+    if (parts.scheme not in ("http", "https") or not parts.hostname or port == 0
+            or parts.query or parts.fragment or parts.netloc.endswith(":")):
+        fail(f"--url wants http://HOST:PORT (or HOST:PORT), got {text!r}")
+    return url.rstrip("/")

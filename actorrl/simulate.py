@@ -5,12 +5,14 @@ from __future__ import annotations
 import dataclasses
 from typing import TYPE_CHECKING
 
+import numpy as np
+
 from actorrl.config import ALGORITHMS, RunConfig
 from actorrl.envs import TabularMDP
 from actorrl.learn import registry
 from actorrl.learn.evi import DEFAULT_MAX_ITER
 from actorrl.result import SimulationResult
-from actorrl.solve import optimal_gain
+from actorrl.solve import is_communicating, optimal_gain, require_communicating
 
 if TYPE_CHECKING:
     from actorrl.runtime.plan import RunPlan
@@ -117,6 +119,56 @@ def _check_mdp(mdp: object) -> None:
             f"mdp must be an actorrl.envs.TabularMDP, got {type(mdp).__name__}; "
             "build one with actorrl.envs.from_arrays(P, r)"
         )
+    if not is_communicating(mdp):
+        _refuse_non_communicating(mdp)
+
+
+#: How many states a refusal lists before "..."
+SHOWN = 8
+
+
+def _refuse_non_communicating(mdp: TabularMDP) -> None:
+    """Raise ValueError naming the states that break communication, and the fix."""
+    adj = (mdp.transitions > 0).any(axis=1)
+    start = mdp.initial > 0
+    reached = _closure(adj, start)
+    if not reached.all():
+        states = np.flatnonzero(~reached)
+        problem = f"states {_few(mdp, states)} are unreachable from the start distribution"
+        fix = ("build it with from_gymnasium(env, prune_unreachable=True) (in a scenario "
+               "file: prune_unreachable = true) to drop them, or add transitions into them")
+    else:
+        back = _closure(adj.T, start)
+        if back.all():
+            require_communicating(mdp)  # some start states cannot reach each other
+        states = np.flatnonzero(~back)
+        problem = (f"no policy leads from states {_few(mdp, states)} back to the start "
+                   "distribution")
+        fix = "add transitions with positive probability out of them"
+    raise ValueError(
+        f"the MDP {mdp.name!r} is not communicating: {problem}. UCRL's regret guarantees "
+        f"need every state to reach every other: {fix}"
+    )
+
+
+def _closure(adj: np.ndarray, seen: np.ndarray) -> np.ndarray:
+    """The states reachable from the mask ``seen`` along ``adj`` (themselves included)."""
+    seen = seen.copy()
+    frontier = seen.copy()
+    while frontier.any():
+        frontier = adj[frontier].any(axis=0) & ~seen
+        seen |= frontier
+    return seen
+
+
+def _few(mdp: TabularMDP, states: np.ndarray) -> str:
+    """``5, 7, 11 (of 16)`` style: the first :data:`SHOWN` states, with their names when
+    those are not the indices."""
+    names = mdp.state_names or ()
+    shown = [str(s) if not names or names[s] == str(s) else f"{s} ({names[s]!r})"
+             for s in states[:SHOWN].tolist()]
+    more = f", ... ({len(states)} of {mdp.n_states})" if len(states) > SHOWN else ""
+    return ", ".join(shown) + more
 
 
 def _gossip(mdp: TabularMDP, c: RunConfig) -> SimulationResult:

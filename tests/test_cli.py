@@ -61,12 +61,13 @@ def summary_rows(out: Path) -> list[dict[str, str]]:
 def test_help_lists_run_plot_and_report() -> None:
     result = runner.invoke(app, ["--help"])
     assert result.exit_code == 0
-    for command in ("run", "plot", "report"):
+    for command in ("run", "plot", "report", "warmup", "serve", "agent", "peer"):
         assert command in result.stdout
     result = runner.invoke(app, ["run", "--help"])
     assert result.exit_code == 0
     for flag in ("--out", "--seeds", "--horizon", "--jobs", "--executor"):
         assert flag in result.stdout
+    assert "pip install 'actorrl[ray]'" in " ".join(result.stdout.replace("│", " ").split())
     for command in ("plot", "report"):
         result = runner.invoke(app, [command, "--help"])
         assert result.exit_code == 0 and "DIR" in result.stdout
@@ -490,3 +491,160 @@ def test_serve_with_an_unusable_state_file_is_one_clear_error(tmp_path: Path, ti
     lines = result.output.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("error: --state ")
     assert "Traceback" not in result.output
+
+
+# -- every bad input is one line ------------------------------------------------------------
+
+
+def closed_port() -> int:
+    import socket
+
+    with socket.socket() as sock:
+        sock.bind(("127.0.0.1", 0))
+        return sock.getsockname()[1]
+
+
+BAD_INPUTS = [
+    (["run", "{tmp}/missing.toml"], "cannot read scenario file"),
+    (["run", "{tmp}"], "cannot read scenario file"),
+    (["run", "{tiny}", "--seeds", "abc"], "Invalid value for '--seeds'"),
+    (["run", "{tiny}", "--seeds", "-2"], "--seeds must be >= 1"),
+    (["run", "{tiny}", "--horizon", "inf"], "--horizon must be finite"),
+    (["run", "{tiny}", "--horizon", "nan"], "--horizon must be >= 1, got nan"),
+    (["run", "{tiny}", "--jobs", "two"], "Invalid value for '--jobs'"),
+    (["run", "{tiny}", "--executor", "dask"], "--executor must be one of local, ray"),
+    (["run", "{tiny}", "--frobnicate"], "No such option: --frobnicate"),
+    (["run"], "Missing argument 'SCENARIO.toml'"),
+    (["run", "{tiny}", "--out", "{tmp}/a-file/out"], "cannot write there"),
+    (["run", "{tiny}", "--out", "/proc/actorrl-out"], "--out /proc/actorrl-out: cannot write"),
+    (["frobnicate"], "No such command 'frobnicate'"),
+    (["plot", "{tmp}/missing"], "is not a directory with a results store"),
+    (["report", "{tmp}"], "has no results store"),
+    (["serve", "-s", "{tmp}/missing.toml", "--token", "t"], "cannot read scenario file"),
+    (["serve", "-s", "{tiny}", "--token", "t", "--port", "70000"], "--port must be in 0..65535"),
+    (["serve", "-s", "{tiny}", "--token", "t", "--port", "http"], "Invalid value for '--port'"),
+    (["serve", "-s", "{tiny}", "--token", "t", "--agent-timeout", "0"], "--agent-timeout"),
+    (["serve", "-s", "{tiny}", "--token", "t", "--agents", "7"], "no run of"),
+    (["serve", "-s", "{tiny}", "--token", "t", "--port", "0", "--host", "256.0.0.1"],
+     "cannot listen on 256.0.0.1:0"),
+    (["agent", "--url", "ftp://127.0.0.1:8750", "--token", "t"], "--url wants http://HOST:PORT"),
+    (["agent", "--url", "127.0.0.1:99999", "--token", "t"], "--url wants http://HOST:PORT"),
+    (["agent", "--url", "http://", "--token", "t"], "--url wants http://HOST:PORT"),
+    (["agent", "--url", "127.0.0.1:8750"], "a bearer token is required"),
+    (["agent", "--url", "127.0.0.1:8750", "--token", "t", "--seconds-per-step", "nan"],
+     "--seconds-per-step and --retries must be >= 0"),
+    (["agent", "--url", "127.0.0.1:8750", "--token", "t", "--retries", "-1"],
+     "--seconds-per-step and --retries must be >= 0"),
+    (["agent", "--url", "127.0.0.1:{port}", "--token", "t", "--retries", "0"],
+     "the coordinator at http://127.0.0.1:{port} is gone"),  # accepted without http://
+    (["peer", "-s", "{tiny}", "--id", "0", "--listen", "nowhere", "--peers", "1=h:1",
+      "--token", "t"], "--listen wants HOST:PORT"),
+]
+
+
+@pytest.mark.parametrize(("args", "message"), BAD_INPUTS,
+                         ids=[" ".join(a)[:60] for a, _ in BAD_INPUTS])
+def test_every_bad_input_is_one_line_and_a_nonzero_exit(
+    tmp_path: Path, tiny: Path, args: list[str], message: str
+) -> None:
+    (tmp_path / "a-file").write_text("")
+    port = closed_port()
+    fill = {"tmp": str(tmp_path), "tiny": str(tiny), "port": str(port)}
+    result = runner.invoke(app, [a.format(**fill) for a in args])
+    assert result.exit_code != 0
+    assert result.exception is None or isinstance(result.exception, SystemExit), result.exception
+    lines = result.stderr.strip().splitlines()
+    assert len(lines) == 1, result.stderr
+    assert lines[0].startswith("error: ") and message.format(**fill) in lines[0], lines[0]
+    assert "Traceback" not in result.output and result.stdout == ""
+
+
+def test_no_arguments_prints_the_help() -> None:
+    result = runner.invoke(app, [])
+    assert result.exit_code == 2 and "Commands" in result.stdout
+
+
+def test_a_url_without_scheme_gets_http() -> None:
+    from actorrl.cli_service import coordinator_url
+
+    assert coordinator_url("127.0.0.1:8750") == "http://127.0.0.1:8750"
+    assert coordinator_url(" https://example.org:8443/ ") == "https://example.org:8443"
+    assert coordinator_url("localhost") == "http://localhost"
+
+
+def test_an_unwritable_output_directory_is_refused_before_anything_runs(
+    tmp_path: Path, tiny: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    from actorrl.experiments import executors
+
+    def never(*args: object, **kwargs: object) -> None:
+        raise AssertionError("nothing may run")
+
+    monkeypatch.setattr(executors, "run_specs", never)
+    (tmp_path / "a-file").write_text("")
+    result = runner.invoke(app, ["run", str(tiny), "--out", str(tmp_path / "a-file" / "x")])
+    assert result.exit_code == 2 and "cannot write there" in result.stderr
+
+
+# -- the first-run notice and actorrl warmup ------------------------------------------------
+
+
+def test_a_cold_cache_prints_the_first_run_notice(
+    tmp_path: Path, tiny: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    from actorrl import kernel_cache
+
+    out = tmp_path / "out"
+    monkeypatch.setattr(kernel_cache, "is_cold", lambda: True)
+    result = runner.invoke(app, ["run", str(tiny), "--out", str(out), "-j", "1"])
+    assert result.exit_code == 0, result.output
+    assert result.stderr.startswith("compiling kernels, first run only, ~")
+    monkeypatch.setattr(kernel_cache, "is_cold", lambda: False)
+    result = runner.invoke(app, ["run", str(tiny), "--out", str(tmp_path / "again"), "-j", "1"])
+    assert result.exit_code == 0 and "compiling kernels" not in result.stderr
+
+
+def test_warmup_marks_the_cache_warm(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    from actorrl import _numba_cache, kernel_cache
+
+    monkeypatch.setattr(_numba_cache, "directory", lambda: tmp_path)  # an empty cache
+    monkeypatch.setattr(kernel_cache, "cases", lambda: [("reference paper", {"agents": 2})])
+    assert kernel_cache.is_cold() and not kernel_cache.is_warm()
+    result = runner.invoke(app, ["warmup"])
+    assert result.exit_code == 0, result.output
+    assert result.stderr.splitlines()[:2] == [kernel_cache.notice(), "[1/1] reference paper"]
+    assert f"kernels ready in {tmp_path}" in result.stderr
+    assert kernel_cache.is_warm() and not kernel_cache.is_cold()
+    again = runner.invoke(app, ["warmup"])
+    assert again.exit_code == 0 and "already warm" in again.stderr
+
+
+def test_the_warmup_cases_cover_every_learner_engine_and_algorithm() -> None:
+    import actorrl
+    from actorrl import kernel_cache
+
+    cases = dict(kernel_cache.cases())
+    for learner in actorrl.learn.names():
+        for engine in ("reference", "actors", "gossip"):
+            assert f"{engine} {learner}" in cases
+    assert {c.get("algorithm", "dist-ucrl") for c in cases.values()} == set(actorrl.ALGORITHMS)
+    for options in cases.values():  # every case is a valid run
+        actorrl.simulate(actorrl.envs.riverswim(), horizon=1, **options)
+
+
+# -- actorrl --help is fast: the heavy libraries load only in the commands that need them -----
+
+HEAVY = ("numpy", "numba", "matplotlib", "aiohttp", "msgspec", "scipy")
+
+
+def test_help_imports_none_of_the_heavy_libraries() -> None:
+    code = (
+        "import sys\n"
+        "from actorrl.cli import app\n"
+        "try:\n    app(['--help'], prog_name='actorrl')\nexcept SystemExit:\n    pass\n"
+        "try:\n    app(['run', '--help'], prog_name='actorrl')\nexcept SystemExit:\n    pass\n"
+        f"print(sorted({{m.split('.')[0] for m in sys.modules}} & {set(HEAVY)!r}))\n"
+    )
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          timeout=60, check=True, cwd=REPO)
+    assert proc.stdout.strip().splitlines()[-1] == "[]"
