@@ -17,10 +17,10 @@ _configure_numba_cache()
 
 if TYPE_CHECKING:
     from actorrl import durations, envs, learn, solve, topology
+    from actorrl.kernel_cache import warmup
     from actorrl.result import SimulationResult
     from actorrl.runtime.network import Faults
     from actorrl.simulate import ALGORITHMS, simulate
-    from actorrl.kernel_cache import warmup
 
 _SUBMODULES = ("durations", "envs", "learn", "solve", "topology")
 _NAMES = {

@@ -257,7 +257,7 @@ def _load_dir(directory: Path) -> report_.StoredSweep:
 @app.command("warmup")
 def warmup() -> None:
     """Compile every kernel into numba's on-disk cache now, so that no later run waits
-    for it (a cold cache takes about a minute; a warm one, seconds)."""
+    for it (about 75 s from a cold cache; seconds when warm)."""
     from actorrl import kernel_cache
 
     cases = kernel_cache.cases()
@@ -265,7 +265,7 @@ def warmup() -> None:
         typer.echo(f"the kernel cache in {kernel_cache.directory()} is already warm; "
                    "checking it", err=True)
     else:
-        typer.echo(kernel_cache.notice(), err=True)
+        typer.echo(kernel_cache.notice(kernel_cache.WARMUP_SECONDS), err=True)
     count = iter(range(1, len(cases) + 1))
 
     def progress(name: str) -> None:

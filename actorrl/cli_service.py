@@ -52,7 +52,6 @@ def serve(
     from aiohttp import web
 
     from actorrl.experiments import sweep
-
     from actorrl.service import live
     from actorrl.service.server import CoordinatorService
     from actorrl.simulate import plan as plan_config

@@ -19,8 +19,11 @@ from pathlib import Path
 
 from actorrl import _numba_cache
 
-EXPECTED_SECONDS = 60
-"""About how long a cold warm-up takes (measured: 51 s on the project's 2-core machine)."""
+RUN_SECONDS = 45
+"""About how long a run's kernels take to compile from a cold cache (measured on a busy
+2-core machine: a small paper-riverswim6 sweep took 51 s cold and 10 s warm)."""
+WARMUP_SECONDS = 75
+"""About how long a cold :func:`warmup` takes (measured: 75 s cold, 4 s warm, same machine)."""
 
 
 def directory() -> Path:
@@ -47,10 +50,10 @@ def is_cold() -> bool:
     return not is_warm() and not any(directory().rglob("*.nbi"))
 
 
-def notice() -> str:
-    """The line printed before a run that starts from a cold cache."""
-    return (f"compiling kernels, first run only, ~{EXPECTED_SECONDS} s "
-            "(`actorrl warmup` does it ahead of time)")
+def notice(seconds: int = RUN_SECONDS) -> str:
+    """The line printed before a run (or a warm-up) that starts from a cold cache."""
+    return (f"compiling kernels, first run only, ~{seconds} s "
+            "(`actorrl warmup` compiles them all ahead of time)")
 
 
 def cases() -> list[tuple[str, dict]]:

@@ -162,10 +162,10 @@ def _closure(adj: np.ndarray, seen: np.ndarray) -> np.ndarray:
 
 
 def _few(mdp: TabularMDP, states: np.ndarray) -> str:
-    """``5, 7, 11 (of 16)`` style: the first :data:`SHOWN` states, with their names when
-    those are not the indices."""
+    """The first :data:`SHOWN` of ``states``, each with its name unless that is the
+    default (``5`` or ``s5``), then ``... (K of S)`` if there are more."""
     names = mdp.state_names or ()
-    shown = [str(s) if not names or names[s] == str(s) else f"{s} ({names[s]!r})"
+    shown = [str(s) if not names or names[s] in (str(s), f"s{s}") else f"{s} ({names[s]!r})"
              for s in states[:SHOWN].tolist()]
     more = f", ... ({len(states)} of {mdp.n_states})" if len(states) > SHOWN else ""
     return ", ".join(shown) + more

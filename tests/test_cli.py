@@ -612,7 +612,8 @@ def test_warmup_marks_the_cache_warm(tmp_path: Path, monkeypatch: pytest.MonkeyP
     assert kernel_cache.is_cold() and not kernel_cache.is_warm()
     result = runner.invoke(app, ["warmup"])
     assert result.exit_code == 0, result.output
-    assert result.stderr.splitlines()[:2] == [kernel_cache.notice(), "[1/1] reference paper"]
+    assert result.stderr.splitlines()[:2] == [
+        kernel_cache.notice(kernel_cache.WARMUP_SECONDS), "[1/1] reference paper"]
     assert f"kernels ready in {tmp_path}" in result.stderr
     assert kernel_cache.is_warm() and not kernel_cache.is_cold()
     again = runner.invoke(app, ["warmup"])

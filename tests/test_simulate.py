@@ -70,3 +70,50 @@ def test_a_non_mdp_is_rejected_with_the_fix():
 def test_short_horizons_record_every_step():
     res = actorrl.simulate(MDP, agents=2, horizon=50, seed=0)
     np.testing.assert_array_equal(res.checkpoints, np.arange(1, 51))
+
+
+def test_unreachable_states_are_refused_with_the_fix():
+    # state 2 is entered by nothing: the start law and every transition avoid it
+    p = np.zeros((3, 2, 3))
+    p[0, :, 1] = p[1, :, 0] = 1.0
+    p[2, :, 0] = 1.0
+    mdp = actorrl.envs.from_arrays(p, np.full((3, 2), 0.5), [1.0, 0.0, 0.0])
+    with pytest.raises(ValueError, match=r"not communicating: states 2 are "
+                                         r"unreachable from the start distribution.*"
+                                         r"prune_unreachable=True"):
+        actorrl.simulate(mdp, horizon=10)
+    with pytest.raises(ValueError, match="not communicating"):
+        actorrl.simulate(mdp, horizon=10, engine="actors")
+
+
+def test_a_trap_is_refused_naming_the_states_that_cannot_return():
+    p = np.zeros((3, 1, 3))
+    p[0, 0, 1] = p[1, 0, 2] = p[2, 0, 2] = 1.0  # 0 -> 1 -> 2, and 2 is absorbing
+    mdp = actorrl.envs.from_arrays(p, np.zeros((3, 1)), [1.0, 0.0, 0.0])
+    with pytest.raises(ValueError, match="no policy leads from states 1, 2 back to the start "
+                                         "distribution"):
+        actorrl.simulate(mdp, horizon=10)
+    named = actorrl.envs.from_arrays(p, np.zeros((3, 1)), [1.0, 0.0, 0.0],
+                                     state_names=("start", "ledge", "pit"))
+    with pytest.raises(ValueError, match=r"states 1 \('ledge'\), 2 \('pit'\) back"):
+        actorrl.simulate(named, horizon=10)
+
+
+def test_unpruned_frozenlake_is_refused_and_pruned_runs():
+    gym = pytest.importorskip("gymnasium")
+    env = gym.make("FrozenLake-v1")
+    with pytest.raises(ValueError, match=r"'FrozenLake-v1' is not communicating: states 5, 7, "
+                                         r"11, 12, 15 are unreachable.*prune_unreachable"):
+        actorrl.simulate(actorrl.envs.from_gymnasium(env), horizon=10)
+    pruned = actorrl.envs.from_gymnasium(env, prune_unreachable=True)
+    assert actorrl.simulate(pruned, horizon=10).horizon == 10
+
+
+def test_a_long_list_of_unreachable_states_is_cut_short():
+    n = 20
+    p = np.zeros((n, 1, n))
+    p[:, 0, 0] = 1.0  # every state goes to 0, and 0 stays: 1..19 are never entered
+    mdp = actorrl.envs.from_arrays(p, np.zeros((n, 1)), np.eye(n)[0])
+    with pytest.raises(ValueError, match=r"states 1, 2, 3, 4, 5, 6, 7, 8, \.\.\. \(19 of 20\) "
+                                         "are unreachable"):
+        actorrl.simulate(mdp, horizon=10)
