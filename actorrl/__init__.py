@@ -57,6 +57,13 @@ def __getattr__(name: str) -> Any:
             value = metadata.version("actorrl")
         except metadata.PackageNotFoundError:  # run from a source tree that is not installed
             value = "0+unknown"
+    elif not name.startswith("_"):  # any other submodule, as ``import actorrl.config`` would
+        try:
+            value = importlib.import_module(f"actorrl.{name}")
+        except ModuleNotFoundError as exc:
+            if exc.name != f"actorrl.{name}":
+                raise
+            raise AttributeError(f"module 'actorrl' has no attribute {name!r}") from None
     else:
         raise AttributeError(f"module 'actorrl' has no attribute {name!r}")
     globals()[name] = value

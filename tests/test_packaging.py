@@ -131,3 +131,14 @@ def test_dev_py_installs_each_tasks_extras_once(tmp_path, monkeypatch):
     test_extra = {e for r in PROJECT["optional-dependencies"]["test"]
                   if r.startswith("actorrl[") for e in r[8:-1].split(",")}
     assert dev.COVERS["test"] == test_extra
+
+
+def test_import_actorrl_is_lazy_and_the_names_resolve():
+    proc = subprocess.run([sys.executable, "-c", (
+        "import sys, actorrl\n"
+        "print(sorted({'numpy', 'numba', 'msgspec'} & set(sys.modules)))\n"
+        "import actorrl.simulate\n"
+        "print(callable(actorrl.simulate), actorrl.config.RunConfig.__name__)\n"
+        "print(sorted(set(actorrl.__all__) - set(dir(actorrl))))\n")],
+        capture_output=True, text=True, timeout=120, check=True, cwd=ROOT)
+    assert proc.stdout.splitlines() == ["[]", "True RunConfig", "[]"]
