@@ -86,6 +86,18 @@ def _positive(flag: str, value: float | None) -> None:
         fail(f"{flag} must be >= 1, got {value:g}")
 
 
+def need(module: str, extra: str, what: str) -> None:
+    """Refuse (one line) before any work if ``module`` of the ``extra`` is not installed
+    (the command imports it soon anyway)."""
+    import importlib
+
+    try:
+        importlib.import_module(module)
+    except ImportError:
+        fail(f"{what} needs the '{extra}' extra ({module} is not installed): "
+             f"pip install 'actorrl[{extra}]'")
+
+
 def first_run_notice() -> None:
     """Say on stderr that kernels are about to compile, if numba's cache is cold."""
     from actorrl import kernel_cache
@@ -131,6 +143,7 @@ def run(
 ) -> None:
     """Run a scenario's sweep into DIR's results store (skipping the runs already there),
     print its summary, write tables, figures and report.md."""
+    need("matplotlib", "plot", "actorrl run (its figures)")
     from actorrl.experiments import executors, sweep
     from actorrl.experiments import report as report_
     from actorrl.experiments import store as store_
@@ -202,6 +215,7 @@ _DIR = Annotated[
 @app.command("plot")
 def plot(directory: _DIR) -> None:
     """Regenerate a sweep's figures (PNG and PDF) in DIR from its results store alone."""
+    need("matplotlib", "plot", "actorrl plot")
     from actorrl.experiments import plots
 
     stored = _load_dir(directory)
@@ -217,6 +231,7 @@ def plot(directory: _DIR) -> None:
 def report(directory: _DIR) -> None:
     """Write DIR/report.md (summary table and figures), the tables and the figures from
     DIR's results store alone, and print the summary."""
+    need("matplotlib", "plot", "actorrl report (its figures)")
     from actorrl.experiments import report as report_
 
     stored = _load_dir(directory)

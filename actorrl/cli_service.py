@@ -10,7 +10,7 @@ from urllib.parse import urlsplit
 
 import typer
 
-from actorrl.cli import app, fail, first_run_notice
+from actorrl.cli import app, fail, first_run_notice, need
 
 if TYPE_CHECKING:
     from actorrl.config import RunConfig
@@ -43,6 +43,7 @@ def serve(
     ] = 30.0,
 ) -> None:
     """Run an HTTP coordinator that remote agents join (see docs/http.md)."""
+    need("aiohttp", "http", "actorrl serve")
     import asyncio
     import secrets
     import signal
@@ -133,6 +134,7 @@ def agent(
         help="Retries (exponential backoff) before giving the coordinator up.")] = 8,
 ) -> None:
     """Run a remote agent process that joins a coordinator and steps its own environment."""
+    need("aiohttp", "http", "actorrl agent")
     import asyncio
 
     from actorrl.runtime.transport.http import ApiError, CoordinatorGone
@@ -202,6 +204,7 @@ def peer(
                           "lost: restore it from its neighbours and go on.")] = False,
 ) -> None:
     """Run a gossip peer process: dist-UCRL with no server, over HTTP between peers."""
+    need("aiohttp", "http", "actorrl peer")
     import asyncio
 
     import msgspec

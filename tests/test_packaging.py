@@ -11,6 +11,8 @@ import tomllib
 from importlib import metadata
 from pathlib import Path
 
+import pytest
+
 import actorrl
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -142,3 +144,20 @@ def test_import_actorrl_is_lazy_and_the_names_resolve():
         "print(sorted(set(actorrl.__all__) - set(dir(actorrl))))\n")],
         capture_output=True, text=True, timeout=120, check=True, cwd=ROOT)
     assert proc.stdout.splitlines() == ["[]", "True RunConfig", "[]"]
+
+
+@pytest.mark.parametrize(("args", "message"), [
+    (["run", "scenarios/riverswim6.toml"],
+     "error: actorrl run (its figures) needs the 'plot' extra (matplotlib is not installed): "
+     "pip install 'actorrl[plot]'"),
+    (["agent", "--url", "127.0.0.1:8750", "--token", "t"],
+     "error: actorrl agent needs the 'http' extra (aiohttp is not installed): "
+     "pip install 'actorrl[http]'"),
+])
+def test_a_command_whose_extra_is_missing_says_which(args, message):
+    code = BLOCK.replace("'typer', 'rich', 'click', ", "") + (
+        f"import sys\nsys.argv = ['actorrl', *{args!r}]\n"
+        "import runpy\nrunpy.run_module('actorrl', run_name='__main__')\n")
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          timeout=120, check=False, cwd=ROOT)
+    assert proc.returncode == 2 and proc.stderr == message + "\n", proc.stderr
