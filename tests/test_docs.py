@@ -313,7 +313,7 @@ def test_the_readme_names_what_the_quick_start_installs():
     optional = set().union(*(requirement_names(project, group) for group in
                              project["optional-dependencies"].values()))
     readme = (ROOT / "README.md").read_text()
-    paragraph = readme[readme.index("The first call creates"):].split("\n\n")[0]
+    paragraph = readme[readme.index("The first call of a task creates"):].split("\n\n")[0]
     words = set(re.findall(r"[a-z0-9][a-z0-9_.-]*[a-z0-9]", paragraph.lower()))
     assert not installed - words, f"README.md does not name {sorted(installed - words)}"
     assert not (optional & words) - installed, (
