@@ -18,6 +18,9 @@ def _paper(pooled: Pooled):
 
 
 def _union(pooled: Pooled):
+    if sparse_l1_pays(pooled):
+        return union.sparse_synchronize(*pooled.support, pooled.reward_sums, pooled.agents,
+                                        pooled.total, pooled.max_iter)
     return union.synchronize(pooled.transitions, pooled.reward_sums, pooled.agents,
                              pooled.total, pooled.max_iter)
 

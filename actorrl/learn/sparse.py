@@ -85,6 +85,27 @@ def density(transition_counts: np.ndarray) -> float:
 
 
 @nb.njit(cache=True)
+def sparse_empirical_model(indptr: np.ndarray, counts: np.ndarray, reward_sums: np.ndarray
+                           ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`~actorrl.learn.empirical.empirical_model` on a :func:`support`: ``(p_nz,
+    r_hat, n)`` with ``p_nz`` the empirical probabilities of the non-zeros."""
+    n_states, n_actions = reward_sums.shape
+    p_nz = np.empty(counts.shape[0])
+    r_hat = np.empty((n_states, n_actions))
+    n = np.empty((n_states, n_actions))
+    for i in range(n_states * n_actions):
+        visits = 0
+        for j in range(indptr[i], indptr[i + 1]):
+            visits += counts[j]
+        m = max(1, visits)
+        for j in range(indptr[i], indptr[i + 1]):
+            p_nz[j] = counts[j] / m
+        r_hat[i // n_actions, i % n_actions] = reward_sums[i // n_actions, i % n_actions] / m
+        n[i // n_actions, i % n_actions] = m
+    return p_nz, r_hat, n
+
+
+@nb.njit(cache=True)
 def sparse_confidence_bounds(
     indptr: np.ndarray, counts: np.ndarray, reward_sums: np.ndarray, agents: int,
     total: float,

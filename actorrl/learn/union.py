@@ -26,6 +26,7 @@ import numpy as np
 
 from actorrl.learn.empirical import empirical_model, pooled_time
 from actorrl.learn.evi import extended_value_iteration
+from actorrl.learn.sparse import sparse_empirical_model, sparse_extended_value_iteration
 
 
 @nb.njit(cache=True)
@@ -33,18 +34,26 @@ def union_bounds(
     transition_counts: np.ndarray, reward_sums: np.ndarray, agents: int, total: float
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
     """``(p_hat, r_tilde, d, eps)`` of the union-bound confidence set."""
-    n_states, n_actions, _ = transition_counts.shape
+    p_hat, r_hat, n = empirical_model(transition_counts, reward_sums)
+    r_tilde, d, eps = _radii(r_hat, n, agents, total)
+    return p_hat, r_tilde, d, eps
+
+
+@nb.njit(cache=True)
+def _radii(r_hat: np.ndarray, n: np.ndarray, agents: int, total: float
+           ) -> tuple[np.ndarray, np.ndarray, float]:
+    """``(r_tilde, d, eps)`` from the empirical rewards and ``n = max(1, N)``."""
+    n_states, n_actions = r_hat.shape
     mt = pooled_time(agents, total)
     log_p = n_states * math.log(2.0) + math.log(20.0 * n_states * n_actions) + 7.0 * math.log(mt)
     log_r = math.log(120.0 * n_states * n_actions) + 7.0 * math.log(mt)
-    p_hat, r_hat, n = empirical_model(transition_counts, reward_sums)
     d = np.empty((n_states, n_actions))
     r_tilde = np.empty((n_states, n_actions))
     for s in range(n_states):
         for a in range(n_actions):
             d[s, a] = math.sqrt(2.0 * log_p / n[s, a])
             r_tilde[s, a] = r_hat[s, a] + math.sqrt(log_r / (2.0 * n[s, a]))
-    return p_hat, r_tilde, d, 1.0 / math.sqrt(mt)
+    return r_tilde, d, 1.0 / math.sqrt(mt)
 
 
 @nb.njit(cache=True)
@@ -55,4 +64,17 @@ def synchronize(
     """``(policy, evi_iterations)`` for the optimistic MDP of the union-bound set."""
     p_hat, r_tilde, d, eps = union_bounds(transition_counts, reward_sums, agents, total)
     policy, iterations, _ = extended_value_iteration(p_hat, d, r_tilde, eps, max_iter)
+    return policy, iterations
+
+
+@nb.njit(cache=True)
+def sparse_synchronize(indptr: np.ndarray, next_states: np.ndarray, counts: np.ndarray,
+                       reward_sums: np.ndarray, agents: int, total: float, max_iter: int
+                       ) -> tuple[np.ndarray, int]:
+    """:func:`synchronize` from the pooled counts' non-zeros
+    (:func:`~actorrl.learn.sparse.support`): the same policy and iteration count."""
+    p_nz, r_hat, n = sparse_empirical_model(indptr, counts, reward_sums)
+    r_tilde, d, eps = _radii(r_hat, n, agents, total)
+    policy, iterations, _ = sparse_extended_value_iteration(indptr, next_states, p_nz, d,
+                                                            r_tilde, eps, max_iter)
     return policy, iterations

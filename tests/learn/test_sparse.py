@@ -3,15 +3,19 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from actorrl.envs import garnet, gridworld, riverswim
+from actorrl.learn import union
 from actorrl.learn.bounds import confidence_bounds
+from actorrl.learn.empirical import empirical_model
 from actorrl.learn.evi import extended_value_iteration
 from actorrl.learn.sparse import (
     density,
     sparse_confidence_bounds,
+    sparse_empirical_model,
     sparse_extended_value_iteration,
     sparse_synchronize,
     support,
@@ -69,21 +73,26 @@ def test_the_iteration_cap_is_reported_the_same_way():
     assert iterations == dense_iterations == -1
 
 
-def test_the_paper_learner_takes_the_sparse_path_where_it_pays_with_the_same_run(
-        monkeypatch):
+@pytest.mark.parametrize(("learner", "module", "name"), [
+    ("paper", "builtin", "sparse_synchronize_support"),
+    ("union", "union", "sparse_synchronize"),
+])
+def test_the_l1_learners_take_the_sparse_path_where_it_pays_with_the_same_run(
+        monkeypatch, learner, module, name):
     import actorrl
     from actorrl.learn import builtin, sparse
 
+    owner = {"builtin": builtin, "union": union}[module]
     mdp = garnet(80, 3, 2, seed=7)
-    kwargs = {"agents": 4, "horizon": 3_000, "seed": 1}
+    kwargs = {"agents": 4, "horizon": 3_000, "seed": 1, "learner": learner}
     calls = []
-    original = builtin.sparse_synchronize_support
+    original = getattr(owner, name)
 
     def counted(*args):
         calls.append(1)
         return original(*args)
 
-    monkeypatch.setattr(builtin, "sparse_synchronize_support", counted)
+    monkeypatch.setattr(owner, name, counted)
     sparse_run = actorrl.simulate(mdp, **kwargs)
     assert len(calls) == sparse_run.sync_rounds  # every sync went sparse (counts are sparse)
     monkeypatch.setattr(sparse, "SPARSE_MIN_STATES", 10**9)
@@ -92,3 +101,22 @@ def test_the_paper_learner_takes_the_sparse_path_where_it_pays_with_the_same_run
     np.testing.assert_array_equal(sparse_run.policies, dense_run.policies)
     np.testing.assert_array_equal(sparse_run.evi_iterations, dense_run.evi_iterations)
     np.testing.assert_array_equal(sparse_run.regret, dense_run.regret)
+
+
+@settings(max_examples=80, deadline=None)
+@given(pooled_counts())
+def test_the_sparse_union_learner_equals_the_dense_one(case):
+    """The union-bound set through the sparse path: the same policy and iterations, and
+    the sparse empirical model is the dense one's non-zeros."""
+    counts, sums, agents, total = case
+    indptr, next_states, nz = support(counts)
+    p_nz, r_hat, n = sparse_empirical_model(indptr, nz, sums)
+    p_hat, r_hat_dense, n_dense = empirical_model(counts, sums)
+    s, a, s2 = np.nonzero(counts)
+    np.testing.assert_array_equal(p_nz, p_hat[s, a, s2])
+    np.testing.assert_array_equal(r_hat, r_hat_dense)
+    np.testing.assert_array_equal(n, n_dense)
+    dense = union.synchronize(counts, sums, agents, total, 100_000)
+    sparse = union.sparse_synchronize(indptr, next_states, nz, sums, agents, total, 100_000)
+    np.testing.assert_array_equal(sparse[0], dense[0])
+    assert sparse[1] == dense[1]
