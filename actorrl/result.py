@@ -37,6 +37,15 @@ def checkpoint_times(horizon: float, n_checkpoints: int) -> np.ndarray:
     return np.unique(times)
 
 
+def policy_dtype(n_actions: int) -> np.dtype:
+    """The smallest signed integer type holding every action of ``n_actions``: what runs
+    store their policies in (int8 up to 128 actions), one byte a state rather than eight."""
+    for dtype in (np.int8, np.int16, np.int32):
+        if n_actions - 1 <= np.iinfo(dtype).max:
+            return np.dtype(dtype)
+    return np.dtype(np.int64)
+
+
 @dataclass(frozen=True, eq=False, repr=False)
 class SimulationResult:
     """What a run produced.
@@ -47,7 +56,8 @@ class SimulationResult:
     ``average_regret`` is their mean over agents, the paper's ``Delta / M``.
     Sync ``k`` (0-based) happened at simulated time ``sync_times[k]`` after
     ``sync_samples[k]`` samples in total, and installed ``policies[k]``, which the run's
-    ``learner`` (with ``learner_params``) computed. ``config`` is the run's validated
+    ``learner`` (with ``learner_params``) computed (``policies`` has the dtype of
+    :func:`policy_dtype`: int8 for up to 128 actions). ``config`` is the run's validated
     :class:`~actorrl.config.RunConfig` (``None`` for a run not started by
     :func:`actorrl.simulate` or a sweep, such as a served HTTP run).
 

@@ -28,7 +28,7 @@ from actorrl.learn.rules import (
     doubling_triggers,
     periodic_triggers,
 )
-from actorrl.result import SimulationResult, checkpoint_times
+from actorrl.result import SimulationResult, checkpoint_times, policy_dtype
 
 SYNC_REQUEST, PAUSE, COUNTS, POLICY, OBSERVATION, ACTION = range(6)
 MESSAGE_KINDS = ("sync_request", "pause", "counts", "policy", "observation", "action")
@@ -54,6 +54,7 @@ def run_until_sync(
     reward_sums: np.ndarray,
     epoch_start: np.ndarray,
     agent_epoch: np.ndarray,
+    visited: np.ndarray,
     epoch: np.ndarray,
     states: np.ndarray,
     keys: np.ndarray,
@@ -70,11 +71,15 @@ def run_until_sync(
     expected (M)]``; ``keys`` are the agents' :func:`~actorrl.kernels.rng.agent_key`;
     ``counts``, ``positions`` and ``visits`` are a
     :class:`~actorrl.learn.pooled.PooledCounts`' arrays, kept up to date step by step.
+    ``agent_epoch[i, s, a]`` counts agent ``i``'s visits in the epoch; ``visited`` lists
+    the cells it made non-zero (``visited[0]`` of them, flat indices from ``visited[1]``)
+    so that the end of an epoch resets those only, not all ``M S A``.
     When it returns True the epoch's bookkeeping is done (``N_k``
     updated, the epoch's counts reset) and the caller synchronises at time ``position[4]``
     after ``position[3]`` samples, then calls again with the new policy.
     """
     agents = states.shape[0]
+    n_states, n_actions = visits.shape
     t0 = position[0]
     first = position[1]
     c = position[2]
@@ -100,6 +105,9 @@ def run_until_sync(
             if rule == DIST_UCRL:
                 agent_epoch[i, s, a] += 1
                 nu = agent_epoch[i, s, a]
+                if nu == 1:
+                    visited[0] += 1
+                    visited[visited[0]] = (i * n_states + s) * n_actions + a
                 if t < horizon and dist_ucrl_triggers(nu, epoch_start[s, a], agents):
                     requests += 1
                     triggers[i] += 1
@@ -125,7 +133,10 @@ def run_until_sync(
             messages[COUNTS] += agents
             messages[POLICY] += agents
             epoch_start[:] = visits
-            agent_epoch[:] = 0
+            flat = agent_epoch.reshape(-1)
+            for k in range(1, visited[0] + 1):
+                flat[visited[k]] = 0
+            visited[0] = 0
             return _save(position, t + 1, 0, c, total, t)
     _save(position, horizon + 1, 0, n_check, total, 0)
     return False
@@ -183,6 +194,7 @@ def simulate_reference(
     pool = PooledCounts(offsets, next_states, s, a)
     epoch_start = np.zeros((s, a), dtype=np.int64)
     agent_epoch = np.zeros((agents if rule == DIST_UCRL else 0, s, a), dtype=np.int64)
+    visited = np.zeros(agent_epoch.size + 1, dtype=np.int64)
     epoch = np.zeros((s, a), dtype=np.int64)
     states = np.array([initial_state(initial_cdf, seed, i) for i in range(agents)],
                       dtype=np.int64)
@@ -194,13 +206,14 @@ def simulate_reference(
     messages = np.zeros(len(MESSAGE_KINDS), dtype=np.int64)
     position = np.array([1, 0, 0, 0, 0], dtype=np.int64)
     policies, times, samples, iterations = [], [], [], []
+    stored = policy_dtype(a)
 
     def sync(time: int, total: int) -> np.ndarray:
         pool.total = total
         policy, evi = learner.run(pool.transitions, pool.reward_sums, agents, total, seed,
                                   len(policies), max_evi_iterations, learner_params,
                                   counts=pool)
-        policies.append(policy)
+        policies.append(policy.astype(stored))
         times.append(float(time))
         samples.append(total)
         iterations.append(evi)
@@ -212,7 +225,7 @@ def simulate_reference(
     while run_until_sync(offsets, next_states, cdf, mean_rewards,
                          not mdp.deterministic_rewards, gain, steps_total, rule, period,
                          checkpoints, policy, position, pool.transitions, pool.positions,
-                         pool.visits, pool.reward_sums, epoch_start, agent_epoch, epoch,
+                         pool.visits, pool.reward_sums, epoch_start, agent_epoch, visited, epoch,
                          states, keys, totals, regret, pseudo, triggers, messages):
         policy = sync(int(position[4]), int(position[3]))
     return SimulationResult(
@@ -230,7 +243,7 @@ def simulate_reference(
         pseudo_regret=pseudo,
         sync_times=np.array(times),
         sync_samples=np.array(samples, dtype=np.int64),
-        policies=np.array(policies, dtype=np.int64),
+        policies=np.array(policies, dtype=stored).reshape(-1, s),
         steps=np.full(agents, steps_total, dtype=np.int64),
         triggers=triggers,
         evi_iterations=np.array(iterations, dtype=np.int64),

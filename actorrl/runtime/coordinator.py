@@ -24,6 +24,7 @@ from actorrl.kernels.interleave import first_doubling_trigger
 from actorrl.learn import registry
 from actorrl.learn.pooled import PooledCounts, PooledSamples
 from actorrl.learn.registry import Learner
+from actorrl.result import policy_dtype
 from actorrl.runtime import messages as msg
 from actorrl.runtime.clock import TimeGrid
 from actorrl.runtime.transport.base import Transport
@@ -84,6 +85,7 @@ class Coordinator(PooledSamples):
             raise TypeError("Coordinator needs the environment's step_table "
                             "(offsets, next_states): RunPlan.coordinator passes it")
         self.counts = PooledCounts(*step_table, n_states, n_actions)
+        self.policy_dtype = policy_dtype(n_actions)
         self.log = SyncLog()
         self.epoch = 0
 
@@ -165,7 +167,7 @@ class Coordinator(PooledSamples):
         self.everyone = list(log["everyone"])
         self.log.times = list(log["times"])
         self.log.samples = list(log["samples"])
-        self.log.policies = [np.array(p, dtype=np.int64) for p in log["policies"]]
+        self.log.policies = [np.array(p, dtype=self.policy_dtype) for p in log["policies"]]
         self.log.evi_iterations = list(log["evi_iterations"])
         self.log.lost = list(log["lost"])
         grid = self.grid
@@ -304,7 +306,7 @@ class Coordinator(PooledSamples):
         time = self.grid.time(ticks)
         self.log.times.append(time)
         self.log.samples.append(self.total)
-        self.log.policies.append(policy)
+        self.log.policies.append(policy.astype(self.policy_dtype))  # compact: see result
         self.log.evi_iterations.append(iterations)
         if self.on_sync is not None:
             self.on_sync(self)

@@ -29,6 +29,7 @@ import numpy as np
 from actorrl.learn import registry
 from actorrl.learn.pooled import PooledCounts, PooledSamples
 from actorrl.learn.registry import Learner
+from actorrl.result import policy_dtype
 from actorrl.runtime import messages as msg
 from actorrl.runtime.agent import AgentCore
 from actorrl.runtime.clock import TimeGrid
@@ -115,7 +116,7 @@ class Peer(AgentCore, PooledSamples):
             self.transitions, self.reward_sums, self.agents, self.total,
             self.seed, len(self.policies), self.max_evi_iterations,
             self.learner_params, counts=self.counts)
-        self.policies.append(policy)
+        self.policies.append(policy.astype(policy_dtype(self.env.n_actions)))  # compact
         self.evi_iterations = iterations
         self.begin_epoch(len(self.policies) - 1, policy, self.counts.visits.copy())
 
@@ -214,7 +215,7 @@ def _digest(peer: Peer) -> str:
 
     h = hashlib.sha256()
     for policy in peer.policies:
-        h.update(np.ascontiguousarray(policy).tobytes())
+        h.update(np.ascontiguousarray(policy, dtype=np.int64).tobytes())  # any stored dtype
     h.update(peer.transitions.tobytes())
     h.update(peer.reward_sums.tobytes())
     return h.hexdigest()
@@ -439,7 +440,8 @@ def simulate_gossip(mdp, *, agents, horizon, seed, durations, latency, n_checkpo
         pseudo_regret=np.array([r.pseudo_regret for r in reports]),
         sync_times=np.array(log.sync_times),
         sync_samples=np.array(log.sync_samples, dtype=np.int64),
-        policies=np.array(next(p for p in peers if p.alive).policies, dtype=np.int64),
+        policies=np.array(next(p for p in peers if p.alive).policies,
+                          dtype=policy_dtype(mdp.n_actions)).reshape(-1, mdp.n_states),
         steps=np.array([r.steps for r in reports], dtype=np.int64),
         triggers=np.array([r.triggers for r in reports], dtype=np.int64),
         evi_iterations=np.array(log.evi_iterations, dtype=np.int64),

@@ -14,7 +14,7 @@ from actorrl.config import RunConfig
 from actorrl.durations import exact_shares
 from actorrl.kernels.step import CONSTANT
 from actorrl.learn import registry
-from actorrl.result import SimulationResult, checkpoint_times
+from actorrl.result import SimulationResult, checkpoint_times, policy_dtype
 from actorrl.runtime import messages as msg
 from actorrl.runtime.agent import AgentActor, Environment
 from actorrl.runtime.clock import TimeGrid
@@ -146,7 +146,8 @@ class RunPlan(msgspec.Struct, frozen=True, kw_only=True):
             regret=np.array([r.regret for r in reports]),
             pseudo_regret=np.array([r.pseudo_regret for r in reports]),
             sync_times=np.array(log.times), sync_samples=np.array(log.samples, dtype=np.int64),
-            policies=np.array(log.policies, dtype=np.int64),
+            policies=np.array(log.policies, dtype=policy_dtype(self.n_actions)).reshape(
+                -1, self.n_states),
             steps=np.array([r.steps for r in reports], dtype=np.int64),
             triggers=np.array(triggers, dtype=np.int64),
             evi_iterations=np.array(log.evi_iterations, dtype=np.int64),

@@ -35,6 +35,7 @@ import numpy as np
 
 from actorrl.kernels.chunk import STATE, STEP, duration
 from actorrl.kernels.step import initial_state
+from actorrl.result import policy_dtype
 from actorrl.runtime import messages as msg
 from actorrl.runtime.clock import TimeGrid
 from actorrl.runtime.gossip import Peer
@@ -528,7 +529,8 @@ class Ledger:
             raise ValueError(f"the snapshot's history does not reproduce peer {me}: it "
                              f"ends in state {snapshot.state[me]} after "
                              f"{snapshot.steps[me]} steps, the replay after {peer.ints[STEP]}")
-        peer.policies = [np.asarray(p, dtype=np.int64) for p in snapshot.policies]
+        stored = policy_dtype(peer.env.n_actions)
+        peer.policies = [np.asarray(p, dtype=stored) for p in snapshot.policies]
         peer.counts.restore(np.asarray(snapshot.transitions, dtype=np.int64),
                             np.asarray(snapshot.reward_sums, dtype=np.float64), snapshot.total)
         peer.begin_epoch(epoch, peer.policies[epoch], snapshot.visits[epoch])
