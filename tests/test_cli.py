@@ -17,6 +17,7 @@ from typer.testing import CliRunner
 from actorrl import cli
 from actorrl.cli import app
 from actorrl.experiments import EnvironmentSpec, RunConfig, sweep
+from actorrl.experiments.curves import curves_file
 
 REPO = Path(__file__).resolve().parents[1]
 RIVERSWIM6 = REPO / "scenarios" / "riverswim6.toml"
@@ -24,6 +25,7 @@ OUTPUTS = {
     "scenario.json",
     "summary.csv",
     "runs.csv",
+    curves_file(),
     "regret.png",
     "regret.pdf",
     "rounds.png",
@@ -341,7 +343,7 @@ def test_plot_and_report_regenerate_from_the_store_alone(tmp_path: Path) -> None
     result = runner.invoke(app, ["report", str(out)])
     assert result.exit_code == 0, result.output
     assert {p.name for p in out.iterdir()} == (
-        kept | figures | {"report.md", "summary.csv", "runs.csv", "scenario.json"}
+        kept | figures | {"report.md", "summary.csv", "runs.csv", curves_file(), "scenario.json"}
     )
     assert result.stdout == run.stdout  # the same summary table
     assert "latency" in result.stdout and "± " in result.stdout

@@ -16,7 +16,7 @@ from typing import Any
 
 import msgspec
 
-from actorrl.experiments import plots, summary
+from actorrl.experiments import curves, plots, summary
 from actorrl.experiments.store import STORE_NAME, Store, StoreError
 from actorrl.result import SimulationResult
 
@@ -26,7 +26,7 @@ _FIGURE_TITLES = {
     "regret": "Per-agent regret (Figure 1)",
     "rounds": "Sync rounds and Theorem 2's bound (Figure 2)",
     "messages_bytes": "Messages and bytes per sync round by network",
-    "latency": "Regret against latency",
+    "latency": "Regret and sync rounds against latency",
     "contributions": "Contributions of the agents of a heterogeneous fleet",
 }
 
@@ -72,13 +72,15 @@ def write_outputs(
     *,
     missing: int = 0,
 ) -> list[Path]:
-    """Write ``scenario.json``, ``summary.csv``, ``runs.csv``, every figure that applies
-    (PNG and PDF) and ``report.md`` to ``out_dir``; return the paths written."""
+    """Write ``scenario.json``, ``summary.csv``, ``runs.csv``, the per-checkpoint curves
+    (``curves.parquet``, or ``curves.csv`` without pyarrow), every figure that applies (PNG
+    and PDF) and ``report.md`` to ``out_dir``; return the paths written."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     written = [write_json(out / "scenario.json", scenario)]
     written.append(write_csv(out / "summary.csv", summary.summary_records(results)))
     written.append(write_csv(out / "runs.csv", [summary.run_record(r) for r in results]))
+    written.append(curves.write_curves(out, results, scenario=str(scenario.get("name") or "")))
     title = str(scenario.get("description") or scenario.get("name") or "")
     figures = plots.write_figures(out, results, title=title)
     written += figures

@@ -20,6 +20,7 @@ from actorrl.experiments import (
     run_sweep,
     summarize,
 )
+from actorrl.experiments.curves import curves_file
 from actorrl.experiments.report import write_outputs
 from actorrl.result import SimulationResult
 
@@ -121,8 +122,8 @@ def test_write_outputs_from_the_store_alone(stored: Path, tmp_path: Path) -> Non
     sweep = load_dir(stored)
     written = write_outputs(tmp_path, sweep.scenario, sweep.results)
     assert [p.name for p in written] == [
-        "scenario.json", "summary.csv", "runs.csv", "regret.png", "regret.pdf", "rounds.png",
-        "rounds.pdf", "report.md",
+        "scenario.json", "summary.csv", "runs.csv", curves_file(), "regret.png", "regret.pdf",
+        "rounds.png", "rounds.pdf", "report.md",
     ]  # fmt: skip
     assert json.loads((tmp_path / "scenario.json").read_text()) == sweep.scenario
     assert "](rounds.png)" in (tmp_path / "report.md").read_text()

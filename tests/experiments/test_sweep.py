@@ -14,6 +14,7 @@ from actorrl import durations, simulate
 from actorrl.config import RunConfig
 from actorrl.envs.spec import EnvironmentSpec
 from actorrl.experiments import RunError, describe, expand, loads, run_all, write_outputs
+from actorrl.experiments.curves import curves_file
 from actorrl.experiments.sweep import cost
 from actorrl.result import SimulationResult
 
@@ -113,6 +114,7 @@ def test_write_outputs(tmp_path: Path, tiny_results: list[SimulationResult]) -> 
             "scenario.json",
             "summary.csv",
             "runs.csv",
+            curves_file(),
             "regret.png",
             "regret.pdf",
             "rounds.png",
