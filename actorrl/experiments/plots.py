@@ -5,15 +5,25 @@ back from a store): each returns a :class:`~matplotlib.figure.Figure`, or ``None
 the sweep has nothing to show in it; :func:`save_figure` writes one, :func:`write_figures`
 all that apply.
 
+Every interval is a 95% interval that stays in the quantity's range: the seeded
+percentile bootstrap of the mean over seeds (:func:`~actorrl.experiments.intervals.
+bootstrap_mean`), or for a share the Wilson score interval of the pooled counts. Each
+figure encodes its intervals one way only (shaded bands for curves, error bars for
+points and bars), and its heading says what it shows.
+
 Lines are labelled by the algorithm, ``M`` and every other setting that varies among the
 results plotted (network, latency, speeds, trigger, engine, T), so that two configurations
 never share a label. A colour stands for one configuration of the settings besides the
-algorithm; the algorithm is the line style.
+algorithm; the algorithm is the line style. Configurations whose curves are equal for
+every seed are drawn once, under one label that names them all (``M=1: dist-ucrl =
+mod-ucrl2``).
 """
 
 from __future__ import annotations
 
+import textwrap
 from collections.abc import Callable, Sequence
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -21,17 +31,19 @@ from matplotlib import colormaps
 from matplotlib.axes import Axes
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
+from matplotlib.ticker import FixedLocator, NullLocator, ScalarFormatter
 
+from actorrl.config import RANDOM_TOPOLOGIES
+from actorrl.experiments.intervals import Interval, bootstrap_mean, wilson
 from actorrl.experiments.summary import (
-    GroupKey,
     colour_key,
     config_label,
+    config_of,
     environment_label,
+    group_key,
     group_results,
     is_heterogeneous,
     latency_of,
-    mean_ci,
-    mean_ci_curve,
     network_label,
     per_round,
     varying_fields,
@@ -40,19 +52,38 @@ from actorrl.result import SimulationResult, theorem2_bound
 
 LINESTYLES = {"dist-ucrl": "-", "mod-ucrl2": "--", "ucrl2": ":", "periodic": "-."}
 MARKERS = ("o", "s", "^", "D", "v", "P", "X", "*")
-ERROR_BARS = 8
-"""Error bars per regret line (at checkpoints staggered between the lines)."""
+IDENTICAL_NOTE = "a = b: curves equal for every seed, drawn once"
+"""The legend title of a figure in which identical curves were merged."""
+_LABEL_WIDTH = 48
+"""Legend labels longer than this wrap onto further lines."""
+_HEADING_WIDTH = 100
+"""A heading's context and aggregation share a line up to this many characters."""
 
 Curve = Callable[[SimulationResult], np.ndarray]
 
 FIGURES: dict[str, str] = {
-    "regret": "Per-agent regret vs t, mean over seeds with 95% CI (the paper's Figure 1)",
-    "rounds": "Sync rounds of dist-UCRL vs t with Theorem 2's bound (Figure 2)",
-    "messages_bytes": "Messages and bytes per sync round by network and M",
-    "latency": "Per-agent regret at T against the latency",
-    "contributions": "Each agent's share of samples and of sync requests against its speed",
-}
+    "regret": "Per-agent regret vs t, mean over seeds with its 95% bootstrap interval "
+              "shaded (the paper's Figure 1)",
+    "rounds": "Sync rounds of dist-UCRL vs t, mean over seeds with its 95% bootstrap "
+              "interval shaded, and Theorem 2's bound (Figure 2)",
+    "messages_bytes": "Messages and bytes per sync round by network and M, mean over seeds "
+                      "with 95% bootstrap intervals; a random topology has one bar per graph "
+                      "(per seed)",
+    "latency": "Per-agent regret at T and sync rounds against the latency, mean over seeds "
+               "with 95% bootstrap intervals",
+    "contributions": "Each agent's share of the samples and of the sync requests, pooled "
+                     "over seeds with 95% Wilson intervals, against its share of the speed",
+}  # fmt: skip
 """The figures :func:`write_figures` may write (file stem: what it shows)."""
+
+
+@dataclass(frozen=True)
+class _Line:
+    """One curve to draw: the configurations it stands for and its values."""
+
+    members: list[SimulationResult]  # the first run of each configuration
+    grid: np.ndarray
+    interval: Interval
 
 
 def regret_figure(
@@ -60,30 +91,30 @@ def regret_figure(
 ) -> Figure:
     """Per-agent average regret vs simulated time (the paper's Figure 1).
 
-    One line per configuration: the mean over seeds with a shaded 95% CI and error bars
-    at a few checkpoints. ``pseudo=True`` plots the expected-reward (pseudo) regret.
+    One line per configuration (identical ones merged): the mean over seeds with its 95%
+    bootstrap interval shaded. ``pseudo=True`` plots the expected-reward (pseudo) regret.
+    ``title`` is a context line under the heading (e.g. the scenario and environment).
     """
     fig, ax = _new_figure()
     curve: Curve = (lambda r: r.average_pseudo_regret) if pseudo else (lambda r: r.average_regret)
-    groups = group_results(results)
-    styles = _styles(results)
-    for g, (key, group) in enumerate(groups.items()):
-        label, color, linestyle = styles[key]
-        grid, mean, half = _band(ax, group, curve, color, linestyle, label)
-        if half is not None:
-            marks = _staggered(len(grid), g, len(groups))
-            ax.errorbar(grid[marks], mean[marks], yerr=half[marks], fmt="none", ecolor=color,
-                        elinewidth=0.8, capsize=2.5)  # fmt: skip
+    lines = _lines(results, curve)
+    _draw_lines(ax, lines, results)
+    quantity = "pseudo-regret" if pseudo else "regret Δ(t)/M"
     ax.set_xlabel("time t")
-    ax.set_ylabel("per-agent pseudo regret" if pseudo else "per-agent regret Δ(t)/M")
-    _finish(ax, title)
+    ax.set_ylabel(f"per-agent {quantity}")
+    _readable(ax, "x")
+    _readable(ax, "y")
+    ax.grid(True, alpha=0.3)
+    _heading(fig, f"Per-agent {quantity} against t", title, _over_seeds(results, "shaded"))
+    _legend(fig, ax, merged=any(len(line.members) > 1 for line in lines))
     return fig
 
 
 def rounds_figure(
     results: Sequence[SimulationResult], *, title: str | None = None
 ) -> Figure | None:
-    """Sync rounds vs simulated time of the dist-UCRL runs, per configuration, with
+    """Sync rounds vs simulated time of the dist-UCRL runs, per configuration (identical
+    ones merged), the mean over seeds with its 95% bootstrap interval shaded, with
     Theorem 2's bound (dotted, in the colour of its line; where it applies).
 
     Returns ``None`` when there is no dist-UCRL run.
@@ -92,27 +123,32 @@ def rounds_figure(
     if not runs:
         return None
     fig, ax = _new_figure()
-    styles = _styles(runs, always=("M",))
+    lines = _lines(runs, _rounds_curve)
+    colours = _draw_lines(ax, lines, runs, always=("M",))
     drawn: set[tuple[int, int, int, float]] = set()
-    for key, group in group_results(runs).items():
-        first = group[0]
-        label, color, _ = styles[key]
-        grid, _, _ = _band(ax, group, _rounds_curve, color, "-", label)
-        if first.theorem2_applies:
-            rate = first.agents if first.speeds is None else float(np.sum(first.speeds))
-            bound_key = (first.agents, first.n_states, first.n_actions, rate)
-            if bound_key in drawn:
-                continue
-            drawn.add(bound_key)
-            bound = [theorem2_bound(first.agents, first.n_states, first.n_actions, rate * t)
-                     for t in grid]  # fmt: skip  (samples by time t: M t at unit speeds)
-            ax.plot(grid, bound, color=color, linestyle=":", linewidth=1.0)
+    for line, colour in zip(lines, colours, strict=True):
+        first = line.members[0]
+        if not first.theorem2_applies:
+            continue
+        rate = first.agents if first.speeds is None else float(np.sum(first.speeds))
+        bound_key = (first.agents, first.n_states, first.n_actions, rate)
+        if bound_key in drawn:
+            continue
+        drawn.add(bound_key)
+        bound = [theorem2_bound(first.agents, first.n_states, first.n_actions, rate * t)
+                 for t in line.grid]  # fmt: skip  (samples by time t: M t at unit speeds)
+        ax.plot(line.grid, bound, color=colour, linestyle=":", linewidth=1.0,
+                label="_bound")  # fmt: skip
     if drawn:
         ax.plot([], [], color="gray", linestyle=":", label="Theorem 2 bound")
     ax.set_yscale("log")
     ax.set_xlabel("time t")
-    ax.set_ylabel("synchronisation rounds")
-    _finish(ax, title)
+    ax.set_ylabel("synchronisation rounds (log scale)")
+    _readable(ax, "x")
+    ax.grid(True, alpha=0.3)
+    _heading(fig, "dist-UCRL's sync rounds against t, and Theorem 2's bound", title,
+             _over_seeds(runs, "shaded"))  # fmt: skip
+    _legend(fig, ax, merged=any(len(line.members) > 1 for line in lines))
     return fig
 
 
@@ -120,78 +156,91 @@ def messages_bytes_figure(
     results: Sequence[SimulationResult], *, title: str | None = None
 ) -> Figure | None:
     """Bars of messages and bytes per sync round (after the first), by network (central,
-    or a gossip topology) and M, mean over seeds with 95% CI.
+    or a gossip topology) and M, mean over seeds with 95% bootstrap intervals.
 
+    A random topology (Erdős–Rényi, random regular) is a different graph for each seed:
+    it gets one bar per graph, labelled with its seed (one run each, so no interval).
     Returns ``None`` unless the results span several networks.
     """
-    networks = list(dict.fromkeys(network_label(r) for r in results))
-    if len(networks) < 2:
+    if len({network_label(r) for r in results}) < 2:
         return None
     shown = [f for f in varying_fields(results) if f != "network"]
     series: dict[str, dict[str, list[SimulationResult]]] = {}
     for result in results:
         label = config_label(result, shown, always=("M",))
-        series.setdefault(label, {}).setdefault(network_label(result), []).append(result)
-    fig = Figure(figsize=(10.0, 4.4), layout="constrained")
-    FigureCanvasAgg(fig)
-    axes = fig.subplots(1, 2)
+        series.setdefault(label, {}).setdefault(_network_of(result), []).append(result)
+    networks = list(dict.fromkeys(_network_of(r) for r in results))
+    fig, axes = _new_figure(2)
     colors = _palette(len(series))
     width = 0.8 / len(series)
     x = np.arange(len(networks))
-    for ax, index, ylabel in (
-        (axes[0], 0, "messages per sync round"),
-        (axes[1], 1, "bytes per sync round"),
-    ):
+    for ax, index, what in ((axes[0], 0, "messages"), (axes[1], 1, "bytes")):
         for s, (label, by_network) in enumerate(series.items()):
-            means, halves = [], []
+            means, below, above = [], [], []
             for network in networks:
                 runs = by_network.get(network, [])
                 values = [v for r in runs if (v := per_round(r)[index]) is not None]
-                mean, half = mean_ci(values) if values else (np.nan, None)
+                mean, low, high = _point(values)
                 means.append(mean)
-                halves.append(0.0 if half is None else half)
-            ax.bar(x - 0.4 + width * (s + 0.5), means, width, yerr=halves, capsize=2.5,
-                   color=colors[s], label=label)  # fmt: skip
-        ax.set_xticks(x, networks, rotation=20 if len(networks) > 4 else 0)
-        ax.set_ylabel(ylabel)
+                below.append(mean - low)
+                above.append(high - mean)
+            ax.bar(x - 0.4 + width * (s + 0.5), means, width, yerr=[below, above],
+                   capsize=2.5, color=colors[s], label=label)  # fmt: skip
+        ax.set_xticks(x, networks, rotation=35 if len(networks) > 3 else 0,
+                      ha="right" if len(networks) > 3 else "center")  # fmt: skip
+        ax.set_ylabel(f"{what} per sync round")
+        ax.set_ylim(bottom=0)
+        _readable(ax, "y")
         ax.grid(True, axis="y", alpha=0.3)
-    axes[0].legend(fontsize="small")
-    if title:
-        fig.suptitle(title)
+    _legend(fig, axes[0], below=True)
+    _heading(fig, "Messages and bytes per sync round (after the first), by network", title,
+             _over_seeds(results, "error bars"))  # fmt: skip
     return fig
 
 
 def latency_figure(
     results: Sequence[SimulationResult], *, title: str | None = None
 ) -> Figure | None:
-    """Per-agent regret at T against the latency (broadcast, or per hop in gossip mode),
-    one line per configuration of the other settings, mean over seeds with 95% CI.
+    """Per-agent regret at T (left) and sync rounds (right) against the latency
+    (broadcast, or per hop in gossip mode), one line per configuration of the other
+    settings, mean over seeds with 95% bootstrap intervals.
 
     Returns ``None`` unless the latency varies among the results.
     """
-    if len({latency_of(r) for r in results}) < 2:
+    latencies = sorted({latency_of(r) for r in results})
+    if len(latencies) < 2:
         return None
     shown = [f for f in varying_fields(results) if f != "latency"]
-    lines: dict[str, dict[float, list[float]]] = {}
+    lines: dict[str, dict[float, list[SimulationResult]]] = {}
     for result in results:
-        label = config_label(result, shown)
-        points = lines.setdefault(label, {})
-        points.setdefault(latency_of(result), []).append(float(result.average_regret[-1]))
-    fig, ax = _new_figure()
+        points = lines.setdefault(config_label(result, shown), {})
+        points.setdefault(latency_of(result), []).append(result)
+    fig, axes = _new_figure(2)
     colors = _palette(len(lines))
-    for i, (label, points) in enumerate(lines.items()):
-        xs = sorted(points)
-        stats = [mean_ci(points[x]) for x in xs]
-        means = [m for m, _ in stats]
-        halves = [0.0 if h is None else h for _, h in stats]
-        ax.errorbar(xs, means, yerr=halves, color=colors[i], marker=MARKERS[i % len(MARKERS)],
-                    capsize=3, label=label)  # fmt: skip
-    ax.set_xlabel("latency (simulated time)")
-    ax.set_ylabel("per-agent regret at T")
-    if title:
-        ax.set_title(title)
-    ax.grid(True, alpha=0.3)
-    ax.legend(fontsize="small")
+    panels = ((axes[0], "per-agent regret at T", lambda r: float(r.average_regret[-1])),
+              (axes[1], "sync rounds at T", lambda r: float(r.sync_rounds)))  # fmt: skip
+    for ax, ylabel, value in panels:
+        for i, (label, points) in enumerate(lines.items()):
+            xs = sorted(points)
+            stats = [_point([value(r) for r in points[x]]) for x in xs]
+            means = np.array([m for m, _, _ in stats])
+            errors = [means - [lo for _, lo, _ in stats], [hi for _, _, hi in stats] - means]
+            ax.errorbar(xs, means, yerr=errors, color=colors[i],
+                        marker=MARKERS[i % len(MARKERS)], capsize=3, label=label)  # fmt: skip
+        modes = {r.mode for r in results}
+        where = {"central": "broadcast latency", "gossip": "per-hop latency (gossip)"}
+        ax.set_xlabel(where[modes.pop()] if len(modes) == 1 else "latency (per hop in gossip)")
+        ax.set_ylabel(ylabel)
+        if latencies[0] >= 0 and latencies[-1] > 20 * max(min(x for x in latencies if x > 0), 1):
+            ax.set_xscale("symlog", linthresh=1.0, linscale=0.5)
+        ax.xaxis.set_major_locator(FixedLocator(latencies))
+        ax.xaxis.set_minor_locator(NullLocator())
+        ax.set_xticklabels([f"{x:g}" for x in latencies])
+        _readable(ax, "y")
+        ax.grid(True, alpha=0.3)
+    _legend(fig, axes[0], below=True)
+    _heading(fig, "Per-agent regret at T and sync rounds against the latency", title,
+             _over_seeds(results, "error bars"))  # fmt: skip
     return fig
 
 
@@ -199,8 +248,9 @@ def contributions_figure(
     results: Sequence[SimulationResult], *, title: str | None = None
 ) -> Figure | None:
     """For heterogeneous fleets: each agent's share of the samples (left) and of the sync
-    requests (right) against its speed, mean over seeds with 95% CI; the dotted line is
-    the share in proportion to speed, ``v_i / sum(v)``.
+    requests (right), agents ordered by speed, pooled over seeds (the agent's count over
+    every seed out of the fleet's) with its 95% Wilson interval; the black bar is the
+    share in proportion to speed, ``v_i / sum(v)``.
 
     Returns ``None`` unless some run has agents of different speeds.
     """
@@ -209,36 +259,44 @@ def contributions_figure(
         return None
     groups = group_results(fleets)
     styles = _styles(fleets)
-    fig = Figure(figsize=(10.0, 4.4), layout="constrained")
-    FigureCanvasAgg(fig)
-    axes = fig.subplots(1, 2, sharey=True)
+    fig, axes = _new_figure(2, sharey=True)
+    speed_sets = {tuple(np.sort(np.asarray(g[0].speeds, dtype=float))) for g in groups.values()}
+    width = 0.6 / len(groups)
     for g, (key, group) in enumerate(groups.items()):
         label, color, _ = styles[key]
         speeds = np.asarray(group[0].speeds, dtype=float)
         order = np.argsort(speeds, kind="stable")
-        marker = MARKERS[g % len(MARKERS)]
+        x = np.arange(speeds.size) - 0.3 + width * (g + 0.5)
         for ax, counts in ((axes[0], "steps"), (axes[1], "triggers")):
-            shares = [s for r in group if (s := _shares(getattr(r, counts))) is not None]
-            if not shares:
+            pooled = np.sum([np.asarray(getattr(r, counts), dtype=float) for r in group], axis=0)
+            if pooled.sum() <= 0:
                 continue
-            mean, half = mean_ci_curve(np.stack(shares))
-            shift = 1.0 + 0.015 * (g - (len(groups) - 1) / 2)  # configurations side by side
-            ax.errorbar(speeds[order] * shift, mean[order],
-                        yerr=None if half is None else half[order],
-                        color=color, marker=marker, linestyle="none", capsize=3,
-                        label=label)  # fmt: skip
-            ax.plot(speeds[order], speeds[order] / speeds.sum(), color=color, linestyle=":",
-                    linewidth=1.0)  # fmt: skip
+            share = wilson(pooled[order], np.full(speeds.size, pooled.sum()))
+            ax.errorbar(x, share.estimate, yerr=[share.estimate - share.low,
+                                                 share.high - share.estimate],
+                        color=color, marker=MARKERS[g % len(MARKERS)], linestyle="none",
+                        capsize=3, label=label)  # fmt: skip
+            ax.hlines(speeds[order] / speeds.sum(), x - width / 2, x + width / 2,
+                      color="black", linewidth=1.5, label="_proportional")  # fmt: skip
+    agents = max(len(g[0].speeds) for g in groups.values())
+    if len(speed_sets) == 1:
+        ticks = [f"{i}\nv={v:g}" for i, v in enumerate(next(iter(speed_sets)))]
+        xlabel = "agents from slowest to fastest (v: speed)"
+    else:
+        ticks = [str(i) for i in range(agents)]
+        xlabel = "agents from slowest to fastest"
+    for ax, what in ((axes[0], "samples (steps)"), (axes[1], "sync requests (triggers)")):
+        ax.set_xticks(np.arange(agents), ticks)
+        ax.set_xlabel(xlabel)
+        ax.set_title(what, fontsize="medium")
+        ax.grid(True, axis="y", alpha=0.3)
+    axes[0].set_ylim(bottom=0)
     axes[0].set_ylabel("share of the fleet's total")
-    axes[0].set_title("samples (steps)", fontsize="medium")
-    axes[1].set_title("sync requests (triggers)", fontsize="medium")
-    for ax in axes:
-        ax.set_xlabel("agent speed v_i")
-        ax.grid(True, alpha=0.3)
-    axes[0].plot([], [], color="gray", linestyle=":", label="in proportion to speed")
-    axes[0].legend(fontsize="small")
-    if title:
-        fig.suptitle(title)
+    axes[0].plot([], [], color="black", linewidth=1.5, label="in proportion to speed")
+    _legend(fig, axes[0], below=True)
+    seeds = sorted({len(g) for g in groups.values()})
+    _heading(fig, "Each agent's share of the samples and of the sync requests", title,
+             f"pooled over {_count(seeds, 'seed')}; error bars: 95% Wilson intervals")
     return fig
 
 
@@ -270,9 +328,10 @@ def write_figures(
 ) -> list[Path]:
     """Write every figure that applies as ``DIR/<stem>.png`` and ``.pdf``; the paths.
 
-    A sweep over several environments gets one set of figures per environment,
-    ``DIR/<stem>-<environment>.png`` (its name in lower case, spaces as hyphens), titled
-    with its name: their scales differ, so one axis would hide all but the largest.
+    Each figure's context line is ``title`` and the environment. A sweep over several
+    environments gets one set of figures per environment, ``DIR/<stem>-<environment>.png``
+    (its name in lower case, spaces as hyphens): their scales differ, so one axis would
+    hide all but the largest.
     """
     out = Path(out_dir)
     by_environment: dict[str | None, list[SimulationResult]] = {}
@@ -280,11 +339,11 @@ def write_figures(
         by_environment.setdefault(environment_label(result), []).append(result)
     written: list[Path] = []
     for environment, part in by_environment.items():
-        suffix, heading = "", title
+        suffix = ""
         if len(by_environment) > 1 and environment is not None:
             suffix = "-" + "-".join(environment.lower().split())
-            heading = f"{title}: {environment}" if title else environment
-        for stem, fig in all_figures(part, title=heading).items():
+        context = ": ".join(text for text in (title, environment) if text) or None
+        for stem, fig in all_figures(part, title=context).items():
             written += save_figure(fig, out / f"{stem}{suffix}", formats)
     return written
 
@@ -299,12 +358,70 @@ def save_figure(
     return paths
 
 
+# -- curves: identical ones merged ---------------------------------------------------------
+
+
+def _lines(results: Sequence[SimulationResult], curve: Curve) -> list[_Line]:
+    """One :class:`_Line` per configuration, configurations whose curves are equal for
+    every seed (same seeds, same checkpoints, same values) merged into one."""
+    merged: dict[tuple[object, ...], _Line] = {}
+    for group in group_results(results).values():
+        grid = np.asarray(group[0].checkpoints, dtype=float)
+        curves = np.stack([_on_grid(r, curve, grid) for r in group])
+        identity = (tuple(r.seed for r in group), grid.tobytes(), curves.tobytes())
+        if identity in merged:
+            merged[identity].members.append(group[0])
+        else:
+            merged[identity] = _Line([group[0]], grid, bootstrap_mean(curves))
+    return list(merged.values())
+
+
+def _draw_lines(
+    ax: Axes,
+    lines: Sequence[_Line],
+    results: Sequence[SimulationResult],
+    *,
+    always: Sequence[str] = ("algorithm", "M"),
+) -> list[str]:
+    """Draw each line with its shaded interval; return their colours."""
+    styles = _styles(results, always=always)
+    shown = varying_fields(results)
+    colours = []
+    for line in lines:
+        first = line.members[0]
+        _, colour, linestyle = styles[group_key(first)]
+        label = _merged_label(line.members, shown, always)
+        ax.plot(line.grid, line.interval.estimate, color=colour, linestyle=linestyle,
+                label=label)  # fmt: skip
+        if line.interval.low is not None:
+            ax.fill_between(line.grid, line.interval.low, line.interval.high, color=colour,
+                            alpha=0.2, linewidth=0, label="_interval")  # fmt: skip
+        colours.append(colour)
+    return colours
+
+
+def _merged_label(
+    members: Sequence[SimulationResult], shown: Sequence[str], always: Sequence[str]
+) -> str:
+    """The label of a line: its configuration's, or for configurations merged because
+    their curves are identical, what they share and then each one's own settings joined
+    by ``=`` (``M=1: dist-ucrl = mod-ucrl2``), wrapped to :data:`_LABEL_WIDTH`."""
+    if len(members) == 1:
+        return config_label(members[0], shown, always=always)
+    differ = varying_fields(members)
+    common = config_label(members[0], [f for f in shown if f not in differ],
+                          always=[f for f in always if f not in differ])  # fmt: skip
+    each = " = ".join(config_label(m, differ, always=()) for m in members)
+    text = f"{common}: {each}" if common else each
+    return "\n".join(textwrap.wrap(text, _LABEL_WIDTH, subsequent_indent="  "))
+
+
 # -- helpers -------------------------------------------------------------------------------
 
 
 def _styles(
     results: Sequence[SimulationResult], *, always: Sequence[str] = ("algorithm", "M")
-) -> dict[GroupKey, tuple[str, str, str]]:
+) -> dict[str, tuple[str, str, str]]:
     """(label, colour, line style) of each configuration: one colour per configuration of
     the settings other than the algorithm, the algorithm's line style."""
     shown = varying_fields(results)
@@ -331,42 +448,42 @@ def _palette(n: int) -> list[str]:
     return [cmap(i / (n - 1)) for i in range(n)]
 
 
-def _staggered(size: int, index: int, count: int) -> np.ndarray:
-    """``ERROR_BARS`` checkpoint indices, shifted for line ``index`` of ``count`` so that
-    the error bars of different lines do not sit on top of each other."""
-    bars = min(ERROR_BARS, size)
-    offset = (index + 1) / (count + 1)
-    positions = (np.arange(bars) + offset) * size / bars
-    return np.unique(np.clip(positions.astype(int), 0, size - 1))
+def _network_of(result: SimulationResult) -> str:
+    """The network of a run in the bar figure: a random topology names its graph's seed."""
+    label = network_label(result)
+    if result.mode == "gossip" and config_of(result).topology in RANDOM_TOPOLOGIES:
+        label += f", graph seed {result.seed}"
+    return label
 
 
-def _shares(counts: np.ndarray) -> np.ndarray | None:
-    counts = np.asarray(counts, dtype=float)
-    total = counts.sum()
-    return None if total <= 0 else counts / total
+def _point(values: Sequence[float]) -> tuple[float, float, float]:
+    """Mean of ``values`` with its 95% bootstrap interval (the mean twice for one value;
+    NaN for none)."""
+    if not values:
+        return np.nan, np.nan, np.nan
+    interval = bootstrap_mean(np.asarray(values, dtype=float))
+    mean = float(interval.estimate)
+    if interval.low is None:
+        return mean, mean, mean
+    return mean, float(interval.low), float(interval.high)
+
+
+def _over_seeds(results: Sequence[SimulationResult], encoding: str) -> str:
+    """``mean of 5 seeds; shaded: 95% bootstrap interval`` (or ``... 1 seed, no interval``)."""
+    seeds = sorted({len(group) for group in group_results(results).values()})
+    if seeds == [1]:
+        return "1 seed: no interval"
+    return f"mean of {_count(seeds, 'seed')}; {encoding}: 95% bootstrap intervals"
+
+
+def _count(values: Sequence[int], noun: str) -> str:
+    if len(values) == 1:
+        return f"{values[0]} {noun}{'s' if values[0] != 1 else ''}"
+    return f"{values[0]}–{values[-1]} {noun}s"
 
 
 def _rounds_curve(result: SimulationResult) -> np.ndarray:
     return result.rounds_until(result.checkpoints).astype(float)
-
-
-def _band(
-    ax: Axes,
-    group: Sequence[SimulationResult],
-    curve: Curve,
-    color: str,
-    linestyle: str,
-    label: str,
-) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
-    """Plot the mean of ``curve`` over ``group`` with its 95% CI; return the time grid,
-    the mean and the CI half-width (``None`` for one seed)."""
-    grid = np.asarray(group[0].checkpoints, dtype=float)
-    curves = np.stack([_on_grid(r, curve, grid) for r in group])
-    mean, half = mean_ci_curve(curves)
-    ax.plot(grid, mean, color=color, linestyle=linestyle, label=label)
-    if half is not None:
-        ax.fill_between(grid, mean - half, mean + half, color=color, alpha=0.2, linewidth=0)
-    return grid, mean, half
 
 
 def _on_grid(result: SimulationResult, curve: Curve, grid: np.ndarray) -> np.ndarray:
@@ -378,15 +495,43 @@ def _on_grid(result: SimulationResult, curve: Curve, grid: np.ndarray) -> np.nda
     return np.interp(grid, times, values)
 
 
-def _new_figure() -> tuple[Figure, Axes]:
-    fig = Figure(figsize=(6.4, 4.4), layout="constrained")
+def _new_figure(columns: int = 1, *, sharey: bool = False) -> tuple[Figure, Axes]:
+    fig = Figure(figsize=(8.8 if columns == 1 else 10.0, 4.6), layout="constrained")
     FigureCanvasAgg(fig)
-    return fig, fig.add_subplot()
+    if columns == 1:
+        return fig, fig.add_subplot()
+    return fig, fig.subplots(1, columns, sharey=sharey)
 
 
-def _finish(ax: Axes, title: str | None) -> None:
-    if title:
-        ax.set_title(title)
-    ax.grid(True, alpha=0.3)
-    ax.legend(fontsize="small")
-    ax.ticklabel_format(axis="x", style="sci", scilimits=(0, 4))
+def _heading(fig: Figure, what: str, context: str | None, detail: str) -> None:
+    """The figure's heading: what it shows, then the context and how it is aggregated
+    (on one line if they fit, else on two)."""
+    lines = [what]
+    if context and len(context) + len(detail) <= _HEADING_WIDTH:
+        lines.append(f"{context} · {detail}")
+    else:
+        lines += [text for text in (context, detail) if text]
+    fig.suptitle("\n".join(lines), fontsize="medium")
+
+
+def _legend(fig: Figure, ax: Axes, *, merged: bool = False, below: bool = False) -> None:
+    """The legend of ``ax``'s labelled artists, outside the axes so that it never hides
+    data: to the right of ``ax``, or ``below`` the figure's axes in columns."""
+    handles, labels = ax.get_legend_handles_labels()
+    if not handles:
+        return
+    title = IDENTICAL_NOTE if merged else None
+    if below:
+        fig.legend(handles, labels, loc="outside lower center", ncols=min(len(handles), 4),
+                   fontsize="small", title=title, title_fontsize="small")  # fmt: skip
+    else:
+        ax.legend(handles, labels, loc="upper left", bbox_to_anchor=(1.02, 1.0),
+                  borderaxespad=0.0, fontsize="small", title=title,
+                  title_fontsize="small")  # fmt: skip
+
+
+def _readable(ax: Axes, axis: str) -> None:
+    """Large tick values as a shared power of ten shown once (``×10⁵``), not ``1e5``."""
+    formatter = ScalarFormatter(useMathText=True)
+    formatter.set_powerlimits((-3, 4))
+    (ax.xaxis if axis == "x" else ax.yaxis).set_major_formatter(formatter)

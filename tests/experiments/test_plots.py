@@ -14,8 +14,10 @@ from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 
 import actorrl
+from actorrl.experiments.intervals import bootstrap_mean, wilson
 from actorrl.experiments.plots import (
     FIGURES,
+    IDENTICAL_NOTE,
     contributions_figure,
     latency_figure,
     messages_bytes_figure,
@@ -41,26 +43,45 @@ def results() -> list[SimulationResult]:
     ]
 
 
-def test_regret_figure_has_one_line_and_band_per_configuration(
+def curve_lines(ax: Axes) -> list[Line2D]:
+    return [line for line in ax.get_lines() if not line.get_label().startswith("_")]
+
+
+def heading(fig: Figure) -> str:
+    return fig.get_suptitle()
+
+
+def test_regret_figure_merges_identical_curves_and_shades_bootstrap_intervals(
     results: list[SimulationResult],
 ) -> None:
     fig = regret_figure(results, title="RiverSwim")
     ax = fig.axes[0]
-    lines = [line for line in ax.get_lines() if not line.get_label().startswith("_")]
-    labels = [line.get_label() for line in lines]
-    assert labels == ["dist-ucrl, M=1", "dist-ucrl, M=4", "mod-ucrl2, M=1", "mod-ucrl2, M=4"]
+    lines = curve_lines(ax)
+    # with one agent, dist-UCRL and mod-UCRL2 are the same algorithm: one line for both
+    assert [line.get_label() for line in lines] == [
+        "M=1: dist-ucrl = mod-ucrl2", "dist-ucrl, M=4", "mod-ucrl2, M=4"
+    ]  # fmt: skip
+    assert ax.get_legend().get_title().get_text() == IDENTICAL_NOTE
     bands = [c for c in ax.collections if isinstance(c, PolyCollection)]
-    assert len(bands) == 4  # one shaded 95% CI per line, and its error bars
-    assert len([c for c in ax.collections if isinstance(c, LineCollection)]) == 4
-    mean = lines[1].get_ydata()
-    expected = np.mean([r.average_regret for r in results[2:4]], axis=0)
-    np.testing.assert_allclose(mean, expected)
-    assert ax.get_title() == "RiverSwim"
+    assert len(bands) == 3  # one shaded interval per line ...
+    assert not [c for c in ax.collections if isinstance(c, LineCollection)]  # ... no bars
+    curves = np.stack([r.average_regret for r in results[2:4]])  # dist-ucrl, M=4
+    np.testing.assert_allclose(lines[1].get_ydata(), curves.mean(axis=0))
+    interval = bootstrap_mean(curves)
+    edges = np.concatenate([interval.low, interval.high])
+    ys = bands[1].get_paths()[0].vertices[:, 1]
+    assert np.min(np.abs(ys[:, None] - edges[None, :]), axis=1).max() < 1e-9
+    assert np.all(ys >= curves.min() - 1e-9) and np.all(ys <= curves.max() + 1e-9)
+    assert heading(fig) == ("Per-agent regret Δ(t)/M against t\n"
+                            "RiverSwim · mean of 2 seeds; shaded: 95% bootstrap intervals")
 
 
 def test_single_seed_has_no_band(results: list[SimulationResult]) -> None:
-    ax = regret_figure(results[:1], pseudo=True).axes[0]
+    fig = regret_figure(results[:1], pseudo=True)
+    ax = fig.axes[0]
     assert len(ax.get_lines()) == 1 and len(ax.collections) == 0  # no band, no error bars
+    assert heading(fig) == "Per-agent pseudo-regret against t\n1 seed: no interval"
+    assert ax.get_legend().get_title().get_text() == ""
 
 
 def test_rounds_figure_plots_dist_ucrl_with_theorem2_bound(
@@ -70,15 +91,23 @@ def test_rounds_figure_plots_dist_ucrl_with_theorem2_bound(
     assert isinstance(fig, Figure)
     ax = fig.axes[0]
     lines = ax.get_lines()
-    assert [line.get_label() for line in lines if not line.get_label().startswith("_")] == [
-        "M=1",
-        "M=4",
-        "Theorem 2 bound",
-    ]
+    assert [line.get_label() for line in curve_lines(ax)] == ["M=1", "M=4", "Theorem 2 bound"]
     rounds, bound = lines[2].get_ydata(), lines[3].get_ydata()
     assert np.all(rounds <= bound)
     assert bound[-1] == pytest.approx(results[2].theorem2_bound())
+    assert heading(fig).startswith("dist-UCRL's sync rounds against t, and Theorem 2's bound\n")
     assert rounds_figure([r for r in results if r.algorithm == "mod-ucrl2"]) is None
+
+
+def test_large_times_get_a_power_of_ten_offset(results: list[SimulationResult]) -> None:
+    long = [dataclasses.replace(r, checkpoints=r.checkpoints * 50.0) for r in results[:2]]
+    fig = regret_figure(long)
+    fig.canvas.draw()
+    ax = fig.axes[0]
+    assert "10^{5}" in ax.xaxis.get_offset_text().get_text()  # ×10⁵, not 1e5
+    ticks = [t.get_text().removeprefix("$\\mathdefault{").removesuffix("}$")
+             for t in ax.get_xticklabels()]  # fmt: skip
+    assert ticks and all(abs(float(t.replace("−", "-"))) <= 1.2 for t in ticks)  # 0.2, not 20000
 
 
 def test_save_figure_writes_png_and_pdf(tmp_path: Path, results: list[SimulationResult]) -> None:
@@ -93,9 +122,12 @@ def test_save_figure_writes_png_and_pdf(tmp_path: Path, results: list[Simulation
 
 def variant(result: SimulationResult, **options: object) -> SimulationResult:
     """``result`` relabelled as a gossip run on ``options["topology"]`` (and with the
-    latency or speeds given), its configuration to match: the figures only read what a
-    result says of itself."""
+    latency or speeds given; its regret raised by ``offset``), its configuration to match:
+    the figures only read what a result says of itself."""
     changes: dict[str, object] = {}
+    offset = float(options.pop("offset", 0.0))  # type: ignore[arg-type]
+    if offset:  # a different trajectory: not merged with the original's
+        changes.update(regret=result.regret + offset, pseudo_regret=result.pseudo_regret + offset)
     details = dict(result.details)
     if "speeds" in options:
         changes["speeds"] = np.asarray(options["speeds"], dtype=float)
@@ -128,24 +160,43 @@ def series(ax: Axes, label: str) -> Line2D:
     return next(c for c in ax.containers if c.get_label() == label).lines[0]
 
 
-def test_lines_are_labelled_by_everything_that_varies(gossip: list[SimulationResult]) -> None:
-    labels = legend(regret_figure(gossip).axes[0])
+def test_identical_gossip_curves_are_drawn_once_with_a_note(
+    gossip: list[SimulationResult],
+) -> None:
+    fig = regret_figure(gossip)  # four relabellings of the same runs for each M
+    ax = fig.axes[0]
+    labels = [label.replace("\n  ", " ") for label in legend(ax)]
+    assert labels == [
+        f"dist-ucrl, M={m}: ring, latency 0 = ring, latency 2 = star, latency 0 = star, latency 2"
+        for m in (1, 4)
+    ]
+    assert all(len(line) <= 48 for label in legend(ax) for line in label.split("\n"))
+    assert ax.get_legend().get_title().get_text() == IDENTICAL_NOTE
+    assert len([c for c in ax.collections if isinstance(c, PolyCollection)]) == 2
+
+
+def test_lines_are_labelled_by_everything_that_varies(results: list[SimulationResult]) -> None:
+    dist = [r for r in results if r.algorithm == "dist-ucrl"]  # M = 1, 4 x seeds 0, 1
+    runs = [variant(r, topology=topology, latency=latency, offset=k)
+            for k, (topology, latency) in enumerate([("ring", 0.0), ("ring", 2.0),
+                                                     ("star", 0.0), ("star", 2.0)])
+            for r in dist]  # fmt: skip
+    labels = legend(regret_figure(runs).axes[0])
     assert labels == [
         f"dist-ucrl, M={m}, {topology}, latency {latency}"
         for topology in ("ring", "star")
         for latency in (0, 2)
         for m in (1, 4)
     ]
-    rounds = legend(rounds_figure(gossip).axes[0])
-    assert rounds[:-1] == [label.removeprefix("dist-ucrl, ") for label in labels]
-    assert rounds[-1] == "Theorem 2 bound"
-    lines = [line for line in regret_figure(gossip).axes[0].get_lines() if
-             not line.get_label().startswith("_")]  # fmt: skip
+    rounds = legend(rounds_figure(runs).axes[0])  # the same rounds: merged
+    assert rounds[-1] == "Theorem 2 bound" and len(rounds) == 3
+    lines = curve_lines(regret_figure(runs).axes[0])
     assert len({line.get_color() for line in lines}) == 8  # one colour per configuration
 
 
 def test_speeds_and_algorithms_label_the_lines(results: list[SimulationResult]) -> None:
-    fleet = [variant(r, speeds=[1.0, 2.0, 1.0, 1.0]) for r in results if r.agents == 4]
+    fleet = [variant(r, speeds=[1.0, 2.0, 1.0, 1.0], offset=1.0) for r in results
+             if r.agents == 4]  # fmt: skip
     mixed = [r for r in results if r.agents == 4] + fleet
     assert legend(regret_figure(mixed).axes[0]) == [
         "dist-ucrl, M=4, speeds 1",
@@ -155,7 +206,17 @@ def test_speeds_and_algorithms_label_the_lines(results: list[SimulationResult]) 
     ]
 
 
-def test_messages_bytes_figure_has_bars_by_network_and_m(
+def error_bars(ax: Axes, label: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The (values, lower ends, upper ends) of the series ``label``'s error bars."""
+    container = next(c for c in ax.containers if c.get_label() == label)
+    bars = container.errorbar if hasattr(container, "errorbar") else container
+    segments = bars.lines[2][0].get_segments()
+    values = (np.array([p.get_height() for p in container.patches])
+              if hasattr(container, "patches") else bars.lines[0].get_ydata())  # fmt: skip
+    return values, np.array([s[0][1] for s in segments]), np.array([s[1][1] for s in segments])
+
+
+def test_messages_bytes_bars_have_bootstrap_intervals_inside_the_data(
     results: list[SimulationResult], gossip: list[SimulationResult]
 ) -> None:
     assert messages_bytes_figure(results) is None  # one network: nothing to compare
@@ -164,46 +225,79 @@ def test_messages_bytes_figure_has_bars_by_network_and_m(
     assert isinstance(fig, Figure)
     messages, data = fig.axes
     assert [t.get_text() for t in messages.get_xticklabels()] == ["ring", "star"]
-    assert [t.get_text() for t in messages.get_legend().get_texts()] == ["M=1", "M=4"]
-    bars = messages.patches  # M=1 on ring, star; then M=4 on ring, star
-    expected = [
-        np.mean([per_round(r)[0] for r in runs if r.agents == m and topology_label(r) == t])
-        for m in (1, 4)
-        for t in ("ring", "star")
-    ]
-    np.testing.assert_allclose([b.get_height() for b in bars], expected)
+    assert [t.get_text() for t in fig.legends[0].get_texts()] == ["M=1", "M=4"]
+    assert heading(fig).startswith("Messages and bytes per sync round (after the first)")
+    assert "error bars: 95% bootstrap intervals" in heading(fig)
+    for m in (1, 4):
+        values, low, high = error_bars(messages, f"M={m}")
+        per_run = [[per_round(r)[0] for r in runs if r.agents == m and topology_label(r) == t]
+                   for t in ("ring", "star")]  # fmt: skip
+        np.testing.assert_allclose(values, [np.mean(v) for v in per_run])
+        for v, lo, hi, mean in zip(per_run, low, high, values, strict=True):
+            assert min(v) <= lo <= mean <= hi <= max(v)  # never below the data (or zero)
     assert data.patches[2].get_height() == pytest.approx(
         np.mean([per_round(r)[1] for r in runs if r.agents == 4 and topology_label(r) == "ring"])
     )
+    assert messages.get_ylim()[0] == 0.0
 
 
-def test_latency_figure_plots_regret_at_t_against_latency(
+def test_a_random_topology_gets_one_bar_per_graph_seed(
+    results: list[SimulationResult],
+) -> None:
+    dist = [r for r in results if r.algorithm == "dist-ucrl" and r.agents == 4]
+    runs = [variant(r, topology=t) for t in ("ring", "erdos-renyi") for r in dist]
+    ticks = [t.get_text() for t in messages_bytes_figure(runs).axes[0].get_xticklabels()]
+    assert ticks == ["ring", "erdos-renyi, graph seed 0", "erdos-renyi, graph seed 1"]
+
+
+def test_latency_figure_plots_regret_and_rounds_at_t_against_latency(
     results: list[SimulationResult], gossip: list[SimulationResult]
 ) -> None:
     assert latency_figure(results) is None
-    ax = latency_figure(gossip).axes[0]
-    assert legend(ax) == [f"dist-ucrl, M={m}, {t}" for t in ("ring", "star") for m in (1, 4)]
-    line = series(ax, "dist-ucrl, M=4, star")
+    fig = latency_figure(gossip)
+    regret, rounds = fig.axes
+    assert heading(fig).startswith("Per-agent regret at T and sync rounds against the latency")
+    assert regret.get_ylabel() == "per-agent regret at T"
+    assert rounds.get_ylabel() == "sync rounds at T"
+    assert legend(regret) == [f"dist-ucrl, M={m}, {t}" for t in ("ring", "star") for m in (1, 4)]
+    line = series(regret, "dist-ucrl, M=4, star")
     assert list(line.get_xdata()) == [0.0, 2.0]
     group = [r for r in gossip if r.agents == 4 and topology_label(r) == "star"]
-    assert line.get_ydata()[1] == pytest.approx(
-        np.mean([r.average_regret[-1] for r in group if latency_of(r) == 2.0])
-    )
+    at_2 = [r.average_regret[-1] for r in group if latency_of(r) == 2.0]
+    assert line.get_ydata()[1] == pytest.approx(np.mean(at_2))
+    values, low, high = error_bars(regret, "dist-ucrl, M=4, star")
+    assert min(at_2) <= low[1] <= values[1] <= high[1] <= max(at_2)
+    points = series(rounds, "dist-ucrl, M=4, star")
+    assert points.get_ydata()[1] == pytest.approx(
+        np.mean([r.sync_rounds for r in group if latency_of(r) == 2.0]))
+    assert [t.get_text() for t in regret.get_xticklabels()] == ["0", "2"]
 
 
-def test_contributions_figure_for_heterogeneous_fleets(results: list[SimulationResult]) -> None:
+def test_contributions_figure_has_wilson_intervals_of_pooled_shares(
+    results: list[SimulationResult],
+) -> None:
     assert contributions_figure(results) is None  # all speeds 1
     speeds = [0.5, 1.0, 1.0, 2.0]
     fleet = [variant(r, speeds=speeds) for r in results if r.agents == 4]
     fig = contributions_figure(fleet)
     samples, requests = fig.axes
     assert sorted(legend(samples)) == ["dist-ucrl, M=4", "in proportion to speed", "mod-ucrl2, M=4"]
+    assert "pooled over 2 seeds; error bars: 95% Wilson intervals" in heading(fig)
     dist = [r for r in fleet if r.algorithm == "dist-ucrl"]
-    points = series(requests, "dist-ucrl, M=4")
-    shares = np.mean([r.triggers / r.triggers.sum() for r in dist], axis=0)
-    np.testing.assert_allclose(points.get_ydata(), shares[np.argsort(speeds, kind="stable")])
-    proportional = next(line for line in samples.get_lines() if line.get_linestyle() == ":")
-    np.testing.assert_allclose(proportional.get_ydata(), np.sort(speeds) / sum(speeds))
+    order = np.argsort(speeds, kind="stable")
+    pooled = np.sum([r.triggers for r in dist], axis=0)[order]
+    values, low, high = error_bars(requests, "dist-ucrl, M=4")
+    np.testing.assert_allclose(values, pooled / pooled.sum())
+    expected = wilson(pooled, np.full(4, pooled.sum()))
+    np.testing.assert_allclose(low, expected.low)
+    np.testing.assert_allclose(high, expected.high)
+    assert np.all(low >= 0.0) and np.all(high <= 1.0)
+    proportional = next(c for c in samples.collections if c.get_label() == "_proportional")
+    heights = [segment[0][1] for segment in proportional.get_segments()]
+    np.testing.assert_allclose(heights, np.sort(speeds) / sum(speeds))
+    assert [t.get_text() for t in samples.get_xticklabels()] == [
+        "0\nv=0.5", "1\nv=1", "2\nv=1", "3\nv=2"
+    ]  # fmt: skip
 
 
 def test_write_figures_writes_those_that_apply(
@@ -219,7 +313,7 @@ def test_write_figures_writes_those_that_apply(
 
 
 def test_many_configurations_get_distinct_colours(results: list[SimulationResult]) -> None:
-    many = [variant(r, latency=float(k)) for k in range(12) for r in results[:1]]
+    many = [variant(r, latency=float(k), offset=k) for k in range(12) for r in results[:1]]
     lines = regret_figure(many).axes[0].get_lines()
     assert len({tuple(np.atleast_1d(line.get_color())) for line in lines}) == 12
 
