@@ -193,8 +193,11 @@ def messages_bytes_figure(
         _readable(ax, "y")
         ax.grid(True, axis="y", alpha=0.3)
     _legend(fig, axes[0], below=True)
+    detail = _over_seeds(results, "error bars")
+    if any(_network_of(r) != network_label(r) for r in results):
+        detail += "; a random graph: one bar per graph seed (one run, no interval)"
     _heading(fig, "Messages and bytes per sync round (after the first), by network", title,
-             _over_seeds(results, "error bars"))  # fmt: skip
+             detail)  # fmt: skip
     return fig
 
 
@@ -229,10 +232,12 @@ def latency_figure(
                         marker=MARKERS[i % len(MARKERS)], capsize=3, label=label)  # fmt: skip
         modes = {r.mode for r in results}
         where = {"central": "broadcast latency", "gossip": "per-hop latency (gossip)"}
-        ax.set_xlabel(where[modes.pop()] if len(modes) == 1 else "latency (per hop in gossip)")
+        xlabel = where[modes.pop()] if len(modes) == 1 else "latency (per hop in gossip)"
         ax.set_ylabel(ylabel)
         if latencies[0] >= 0 and latencies[-1] > 20 * max(min(x for x in latencies if x > 0), 1):
             ax.set_xscale("symlog", linthresh=1.0, linscale=0.5)
+            xlabel += " (symmetric log scale)"
+        ax.set_xlabel(xlabel)
         ax.xaxis.set_major_locator(FixedLocator(latencies))
         ax.xaxis.set_minor_locator(NullLocator())
         ax.set_xticklabels([f"{x:g}" for x in latencies])
@@ -328,7 +333,7 @@ def write_figures(
 ) -> list[Path]:
     """Write every figure that applies as ``DIR/<stem>.png`` and ``.pdf``; the paths.
 
-    Each figure's context line is ``title`` and the environment. A sweep over several
+    Each figure's context line is ``title · environment``. A sweep over several
     environments gets one set of figures per environment, ``DIR/<stem>-<environment>.png``
     (its name in lower case, spaces as hyphens): their scales differ, so one axis would
     hide all but the largest.
@@ -342,7 +347,7 @@ def write_figures(
         suffix = ""
         if len(by_environment) > 1 and environment is not None:
             suffix = "-" + "-".join(environment.lower().split())
-        context = ": ".join(text for text in (title, environment) if text) or None
+        context = " · ".join(text for text in (title, environment) if text) or None
         for stem, fig in all_figures(part, title=context).items():
             written += save_figure(fig, out / f"{stem}{suffix}", formats)
     return written

@@ -248,6 +248,8 @@ def test_a_random_topology_gets_one_bar_per_graph_seed(
     runs = [variant(r, topology=t) for t in ("ring", "erdos-renyi") for r in dist]
     ticks = [t.get_text() for t in messages_bytes_figure(runs).axes[0].get_xticklabels()]
     assert ticks == ["ring", "erdos-renyi, graph seed 0", "erdos-renyi, graph seed 1"]
+    assert heading(messages_bytes_figure(runs)).endswith(
+        "a random graph: one bar per graph seed (one run, no interval)")
 
 
 def test_latency_figure_plots_regret_and_rounds_at_t_against_latency(
