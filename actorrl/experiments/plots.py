@@ -25,6 +25,7 @@ import textwrap
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from matplotlib import colormaps
@@ -170,7 +171,7 @@ def messages_bytes_figure(
         label = config_label(result, shown, always=("M",))
         series.setdefault(label, {}).setdefault(_network_of(result), []).append(result)
     networks = list(dict.fromkeys(_network_of(r) for r in results))
-    fig, axes = _new_figure(2)
+    fig, axes = _new_panels()
     colors = _palette(len(series))
     width = 0.8 / len(series)
     x = np.arange(len(networks))
@@ -218,7 +219,7 @@ def latency_figure(
     for result in results:
         points = lines.setdefault(config_label(result, shown), {})
         points.setdefault(latency_of(result), []).append(result)
-    fig, axes = _new_figure(2)
+    fig, axes = _new_panels()
     colors = _palette(len(lines))
     panels = ((axes[0], "per-agent regret at T", lambda r: float(r.average_regret[-1])),
               (axes[1], "sync rounds at T", lambda r: float(r.sync_rounds)))  # fmt: skip
@@ -264,7 +265,7 @@ def contributions_figure(
         return None
     groups = group_results(fleets)
     styles = _styles(fleets)
-    fig, axes = _new_figure(2, sharey=True)
+    fig, axes = _new_panels(sharey=True)
     speed_sets = {tuple(np.sort(np.asarray(g[0].speeds, dtype=float))) for g in groups.values()}
     width = 0.6 / len(groups)
     for g, (key, group) in enumerate(groups.items()):
@@ -283,7 +284,7 @@ def contributions_figure(
                         capsize=3, label=label)  # fmt: skip
             ax.hlines(speeds[order] / speeds.sum(), x - width / 2, x + width / 2,
                       color="black", linewidth=1.5, label="_proportional")  # fmt: skip
-    agents = max(len(g[0].speeds) for g in groups.values())
+    agents = max(g[0].agents for g in groups.values())
     if len(speed_sets) == 1:
         ticks = [f"{i}\nv={v:g}" for i, v in enumerate(next(iter(speed_sets)))]
         xlabel = "agents from slowest to fastest (v: speed)"
@@ -398,7 +399,7 @@ def _draw_lines(
         label = _merged_label(line.members, shown, always)
         ax.plot(line.grid, line.interval.estimate, color=colour, linestyle=linestyle,
                 label=label)  # fmt: skip
-        if line.interval.low is not None:
+        if line.interval.low is not None and line.interval.high is not None:
             ax.fill_between(line.grid, line.interval.low, line.interval.high, color=colour,
                             alpha=0.2, linewidth=0, label="_interval")  # fmt: skip
         colours.append(colour)
@@ -442,7 +443,7 @@ def _styles(
     return styles
 
 
-def _palette(n: int) -> list[str]:
+def _palette(n: int) -> list[Any]:
     """``n`` distinct colours: matplotlib's default cycle, then tab20, then viridis."""
     if n <= 10:
         return [f"C{i}" for i in range(n)]
@@ -468,7 +469,7 @@ def _point(values: Sequence[float]) -> tuple[float, float, float]:
         return np.nan, np.nan, np.nan
     interval = bootstrap_mean(np.asarray(values, dtype=float))
     mean = float(interval.estimate)
-    if interval.low is None:
+    if interval.low is None or interval.high is None:
         return mean, mean, mean
     return mean, float(interval.low), float(interval.high)
 
@@ -500,12 +501,18 @@ def _on_grid(result: SimulationResult, curve: Curve, grid: np.ndarray) -> np.nda
     return np.interp(grid, times, values)
 
 
-def _new_figure(columns: int = 1, *, sharey: bool = False) -> tuple[Figure, Axes]:
-    fig = Figure(figsize=(8.8 if columns == 1 else 10.0, 4.6), layout="constrained")
+def _new_figure() -> tuple[Figure, Axes]:
+    """A figure with one axes, room on the right for the legend."""
+    fig = Figure(figsize=(8.8, 4.6), layout="constrained")
     FigureCanvasAgg(fig)
-    if columns == 1:
-        return fig, fig.add_subplot()
-    return fig, fig.subplots(1, columns, sharey=sharey)
+    return fig, fig.add_subplot()
+
+
+def _new_panels(*, sharey: bool = False) -> tuple[Figure, list[Axes]]:
+    """A figure with two axes side by side."""
+    fig = Figure(figsize=(10.0, 4.6), layout="constrained")
+    FigureCanvasAgg(fig)
+    return fig, list(fig.subplots(1, 2, sharey=sharey, squeeze=False)[0])
 
 
 def _heading(fig: Figure, what: str, context: str | None, detail: str) -> None:
