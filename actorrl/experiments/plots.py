@@ -14,19 +14,22 @@ points and bars), and its heading says what it shows.
 Lines are labelled by the algorithm, ``M`` and every other setting that varies among the
 results plotted (network, latency, speeds, trigger, engine, T), so that two configurations
 never share a label. A colour stands for one configuration of the settings besides the
-algorithm; the algorithm is the line style. Configurations whose curves are equal for
+algorithm and learner; the configuration's name (algorithm, or label such as a learner's)
+is the line style. Configurations whose curves are equal for
 every seed are drawn once, under one label that names them all (``M=1: dist-ucrl =
 mod-ucrl2``).
 """
 
 from __future__ import annotations
 
+import dataclasses
 import textwrap
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+import msgspec
 import numpy as np
 from matplotlib import colormaps
 from matplotlib.axes import Axes
@@ -52,6 +55,9 @@ from actorrl.experiments.summary import (
 from actorrl.result import SimulationResult, theorem2_bound
 
 LINESTYLES = {"dist-ucrl": "-", "mod-ucrl2": "--", "ucrl2": ":", "periodic": "-."}
+DASHES: tuple[Any, ...] = ("-", "--", ":", "-.", (0, (5, 1, 1, 1, 1, 1)), (0, (8, 2)),
+                           (0, (1, 3)), (0, (3, 1, 1, 1, 1, 1, 1, 1)))  # fmt: skip
+"""Line styles of configuration names that are not (all) algorithms, e.g. learners."""
 MARKERS = ("o", "s", "^", "D", "v", "P", "X", "*")
 IDENTICAL_NOTE = "a = b: curves equal for every seed, drawn once"
 """The legend title of a figure in which identical curves were merged."""
@@ -427,20 +433,34 @@ def _merged_label(
 
 def _styles(
     results: Sequence[SimulationResult], *, always: Sequence[str] = ("algorithm", "M")
-) -> dict[str, tuple[str, str, str]]:
+) -> dict[str, tuple[str, Any, Any]]:
     """(label, colour, line style) of each configuration: one colour per configuration of
-    the settings other than the algorithm, the algorithm's line style."""
+    the settings other than the algorithm and learner, one line style per configuration
+    name (the algorithm's own, :data:`LINESTYLES`, when every name is an algorithm; else
+    :data:`DASHES` in order of appearance)."""
     shown = varying_fields(results)
     groups = group_results(results)
-    colour_keys = list(dict.fromkeys(colour_key(group[0]) for group in groups.values()))
+    colour_keys = list(dict.fromkeys(_colour_key(group[0]) for group in groups.values()))
     palette = _palette(len(colour_keys))
+    names = list(dict.fromkeys(config_of(group[0]).name for group in groups.values()))
+    if all(name in LINESTYLES for name in names):
+        dashes: dict[str, Any] = {name: LINESTYLES[name] for name in names}
+    else:
+        dashes = {name: DASHES[i % len(DASHES)] for i, name in enumerate(names)}
     styles = {}
     for key, group in groups.items():
         first = group[0]
         label = config_label(first, shown, always=always)
-        colour = palette[colour_keys.index(colour_key(first))]
-        styles[key] = (label, colour, LINESTYLES.get(first.algorithm, "-"))
+        colour = palette[colour_keys.index(_colour_key(first))]
+        styles[key] = (label, colour, dashes[config_of(first).name])
     return styles
+
+
+def _colour_key(result: SimulationResult) -> str:
+    """A configuration apart from its algorithm, learner and label: the settings a colour
+    stands for."""
+    config = msgspec.structs.replace(config_of(result), learner="paper", learner_params={})
+    return colour_key(dataclasses.replace(result, config=config))
 
 
 def _palette(n: int) -> list[Any]:

@@ -206,6 +206,21 @@ def test_speeds_and_algorithms_label_the_lines(results: list[SimulationResult]) 
     ]
 
 
+def test_learners_share_the_colour_of_their_m_and_differ_in_line_style(
+    results: list[SimulationResult],
+) -> None:
+    dist = [r for r in results if r.algorithm == "dist-ucrl"]
+    runs = [variant(r, label=name, learner=name, offset=k)
+            for k, name in enumerate(("paper", "union")) for r in dist]  # fmt: skip
+    lines = curve_lines(regret_figure(runs).axes[0])
+    assert [line.get_label() for line in lines] == [
+        "paper, M=1", "paper, M=4", "union, M=1", "union, M=4"
+    ]  # fmt: skip
+    colours = [line.get_color() for line in lines]
+    assert colours[0] == colours[2] != colours[1] == colours[3]
+    assert [line.get_linestyle() for line in lines] == ["-", "-", "--", "--"]
+
+
 def error_bars(ax: Axes, label: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The (values, lower ends, upper ends) of the series ``label``'s error bars."""
     container = next(c for c in ax.containers if c.get_label() == label)
