@@ -129,6 +129,8 @@ def render_report(
         f"- environment{'s' if len(tables) > 1 else ''}: {'; '.join(described)}",
         f"- runs: {finished} finished of {finished + missing}, read from `{STORE_NAME}`",
         f"- seeds: {_seeds(results)}",
+        f"- data: `summary.csv` and `runs.csv` (values at T), `{curves.curves_file()}` (every "
+        "run's regret, pseudo-regret and sync rounds at each checkpoint; long format)",
         "",
     ]
     if missing:

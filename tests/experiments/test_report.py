@@ -79,6 +79,7 @@ def test_the_report_table_has_regret_ci_rounds_bound_messages_bytes(stored: Path
     assert "- environment: `riverswim(n_states=6)`" in report
     assert "- runs: 12 finished of 12, read from `results.sqlite`" in report
     assert "- seeds: 0, 1, 2" in report or "- seeds: 0..2 (3)" in report
+    assert f"`{curves_file()}` (every run's regret" in report
     assert "![Per-agent regret (Figure 1)](regret.png)" in report
     assert "([PDF](rounds.pdf))" in report and "latency.png" not in report
     scenario = report.split("```json\n")[1].split("```")[0]
