@@ -30,7 +30,7 @@ FIGURES: dict[str, dict[str, str]] = {
                         "regret-grid-world": "confidence-sets-gridworld-regret"},
     "gossip-topologies": {"regret": "gossip-topologies-regret",
                           "messages_bytes": "gossip-topologies-messages-bytes"},
-    "latency": {"latency": "latency-latency", "regret": "latency-regret"},
+    "latency": {"latency": "latency-latency"},
     "heterogeneous-fleet": {"contributions": "heterogeneous-fleet-contributions"},
 }  # fmt: skip
 """Scenario -> {figure file stem written by ``actorrl run`` -> name of its copy here}."""

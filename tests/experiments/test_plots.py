@@ -350,3 +350,24 @@ def test_a_sweep_over_several_environments_gets_figures_per_environment(tmp_path
     assert {"regret-river-swim.png", "regret-grid.png", "rounds-river-swim.png",
             "rounds-grid.png"} <= names
     assert not any(name.startswith("regret.") for name in names)
+
+
+def test_the_docs_figures_are_those_regenerate_py_writes() -> None:
+    """Every figure docs/ shows is written by docs/figures/regenerate.py (from a shipped
+    scenario and a figure `actorrl run` draws for it), or is the live page's screenshot."""
+    import importlib.util
+    import re
+
+    repo = Path(__file__).resolve().parents[2]
+    spec = importlib.util.spec_from_file_location("regenerate", repo / "docs/figures/regenerate.py")
+    assert spec is not None and spec.loader is not None
+    regenerate = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(regenerate)
+    written = {f"{name}.png" for copies in regenerate.FIGURES.values() for name in copies.values()}
+    shown = {m for page in (repo / "docs").glob("*.md")
+             for m in re.findall(r"\]\(figures/([^)]+\.png)\)", page.read_text())}  # fmt: skip
+    assert shown == written | {"live-page.png"}
+    assert {p.name for p in (repo / "docs/figures").glob("*.png")} == written | {"live-page.png"}
+    for name, copies in regenerate.FIGURES.items():
+        assert (repo / "scenarios" / f"{name}.toml").exists()
+        assert {stem.split("-")[0] for stem in copies} <= set(FIGURES)
