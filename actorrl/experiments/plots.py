@@ -55,9 +55,10 @@ from actorrl.experiments.summary import (
 from actorrl.result import SimulationResult, theorem2_bound
 
 LINESTYLES = {"dist-ucrl": "-", "mod-ucrl2": "--", "ucrl2": ":", "periodic": "-."}
-DASHES: tuple[Any, ...] = ("-", "--", ":", "-.", (0, (5, 1, 1, 1, 1, 1)), (0, (8, 2)),
-                           (0, (1, 3)), (0, (3, 1, 1, 1, 1, 1, 1, 1)))  # fmt: skip
-"""Line styles of configuration names that are not (all) algorithms, e.g. learners."""
+DASHES: tuple[Any, ...] = ("-", "--", "-.", (0, (5, 1, 1, 1, 1, 1)), (0, (8, 2)),
+                           (0, (3, 1, 1, 1, 1, 1, 1, 1)), (0, (12, 2, 2, 2)))  # fmt: skip
+"""Line styles of configuration names that are not (all) algorithms, e.g. learners (no
+dotted one: dotted is Theorem 2's bound)."""
 MARKERS = ("o", "s", "^", "D", "v", "P", "X", "*")
 IDENTICAL_NOTE = "a = b: curves equal for every seed, drawn once"
 """The legend title of a figure in which identical curves were merged."""
