@@ -20,6 +20,7 @@ from actorrl.experiments import (
     run_sweep,
     summarize,
 )
+from actorrl.experiments.curves import curves_file
 from actorrl.experiments.report import write_outputs
 from actorrl.result import SimulationResult
 
@@ -78,6 +79,7 @@ def test_the_report_table_has_regret_ci_rounds_bound_messages_bytes(stored: Path
     assert "- environment: `riverswim(n_states=6)`" in report
     assert "- runs: 12 finished of 12, read from `results.sqlite`" in report
     assert "- seeds: 0, 1, 2" in report or "- seeds: 0..2 (3)" in report
+    assert f"`{curves_file()}` (every run's regret" in report
     assert "![Per-agent regret (Figure 1)](regret.png)" in report
     assert "([PDF](rounds.pdf))" in report and "latency.png" not in report
     scenario = report.split("```json\n")[1].split("```")[0]
@@ -121,8 +123,8 @@ def test_write_outputs_from_the_store_alone(stored: Path, tmp_path: Path) -> Non
     sweep = load_dir(stored)
     written = write_outputs(tmp_path, sweep.scenario, sweep.results)
     assert [p.name for p in written] == [
-        "scenario.json", "summary.csv", "runs.csv", "regret.png", "regret.pdf", "rounds.png",
-        "rounds.pdf", "report.md",
+        "scenario.json", "summary.csv", "runs.csv", curves_file(), "regret.png", "regret.pdf",
+        "rounds.png", "rounds.pdf", "report.md",
     ]  # fmt: skip
     assert json.loads((tmp_path / "scenario.json").read_text()) == sweep.scenario
     assert "](rounds.png)" in (tmp_path / "report.md").read_text()
