@@ -187,6 +187,8 @@ class AgentCore:
 
     def sync_request(self) -> msg.SyncRequest:
         """The request of this epoch's kept trigger (counted as sent)."""
+        if self.trigger_time is None:
+            raise RuntimeError(f"agent {self.index} has no kept trigger to request a sync for")
         self.triggers += 1
         return msg.SyncRequest(self.epoch, self.index, self.grid.time(self.trigger_time))
 
@@ -247,8 +249,7 @@ class AgentActor(AgentCore):
         ticks = self.grid.ticks  # messages carry times on the grid: exact ticks back
         while True:
             message = await receive()
-            kind = type(message)
-            if kind is msg.Advance:
+            if type(message) is msg.Advance:
                 until = ticks(message.until)
                 self.advance(until, ticks(message.final))
                 if realtime:
@@ -257,24 +258,25 @@ class AgentActor(AgentCore):
                     await send(self.cut_and_take(until)[1])
                 else:
                     await send(self.progress())
-            elif kind is msg.Pause:
+            elif type(message) is msg.Pause:
                 if message.epoch != self.answered[0]:
                     kept, counts = self.cut_and_take(ticks(message.until))
                     self.answered = (message.epoch,
                                      [self.sync_request(), counts] if kept else [counts])
                 for reply in self.answered[1]:  # a pause sent again (reconnection): same answer
                     await send(reply)
-            elif kind is msg.Policy:
+            elif type(message) is msg.Policy:
                 if message.epoch > self.epoch or not self.policies_seen:
                     self.policies_seen = True  # a re-sent policy (reconnection) is ignored
                     self.begin_epoch(message.epoch, message.policy, message.visits,
                                      message.agents)
-            elif kind is msg.Finish:
+            elif type(message) is msg.Finish:
                 # A request sent before the horizon counts even if no sync can follow it.
-                if (self.cut(ticks(message.until))
+                if (self.cut(ticks(message.until)) and self.trigger_time is not None
                         and self.trigger_time < ticks(message.horizon)):
                     await send(self.sync_request())
                 await send(self.finish())
                 return
             else:
-                raise TypeError(f"agent {self.index} cannot handle {kind.__name__}")
+                raise TypeError(
+                    f"agent {self.index} cannot handle {type(message).__name__}")

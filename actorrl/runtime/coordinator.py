@@ -16,7 +16,9 @@ from __future__ import annotations
 
 import asyncio
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import TypeVar
 
 import numpy as np
 
@@ -27,6 +29,9 @@ from actorrl.learn.registry import Learner
 from actorrl.runtime import messages as msg
 from actorrl.runtime.clock import TimeGrid
 from actorrl.runtime.transport.base import Transport
+
+Reply = TypeVar("Reply", msg.SyncRequest, msg.Counts, msg.Progress, msg.Report)
+"""A message an agent sends the coordinator (each names its ``agent``)."""
 
 
 @dataclass
@@ -66,8 +71,10 @@ class Coordinator(PooledSamples):
         self.agents = agents
         self.everyone = list(range(agents))  # the live agents
         self.agent_timeout = agent_timeout
-        self.on_sync = None  # called after every sync (persistence hooks)
-        self.on_cut = None  # called with the stops once an epoch's cut is decided
+        # called after every sync (persistence hooks)
+        self.on_sync: Callable[[Coordinator], None] | None = None
+        # called with the epoch and the stops once an epoch's cut is decided
+        self.on_cut: Callable[[int, dict[int, float]], None] | None = None
         self.grid = grid
         self.horizon = horizon
         self.horizon_ticks = grid.ticks(horizon)  # the horizon T in ticks
@@ -100,7 +107,7 @@ class Coordinator(PooledSamples):
             start, length = await self._resume(resume)
         while True:
             if self.period:
-                stop_all = await self._scheduled_cut(start)
+                stop_all = await self._scheduled_cut(start, self.period)
             elif self.interleaved:
                 stop_all = await self._find_interleaved_cut(start, length)
             else:
@@ -191,14 +198,14 @@ class Coordinator(PooledSamples):
         await self._synchronize(end)
         return end, max(end - start, grid.min_window)
 
-    async def _gather(self, agents: list[int], kind: type) -> list[msg.Message]:
+    async def _gather(self, agents: list[int], kind: type[Reply]) -> list[Reply]:
         """One message of ``kind`` from each of ``agents`` (others are handled on the way).
 
         With an ``agent_timeout`` (wall-clock seconds), agents silent for that long are
         declared lost: they leave the fleet and the run goes on without them.
         """
         waiting = set(agents).intersection(self.everyone)
-        got: list[msg.Message] = []
+        got: list[Reply] = []
         receive = self.transport.coordinator_receiver()
         timeout = self.agent_timeout
         while waiting:
@@ -247,12 +254,12 @@ class Coordinator(PooledSamples):
                 self.everyone, msg.Advance(self.epoch, grid.time(until), final=grid.time(final)))
             reports = sorted(await self._gather(self.everyone, msg.Progress),
                              key=lambda p: p.agent)
-            times = grid.ticks_of(np.concatenate(
-                [np.asarray(p.times, dtype=np.float64) for p in reports]))
+            stamps = [np.asarray(p.times, dtype=np.float64) for p in reports]
+            times = grid.ticks_of(np.concatenate(stamps))
             pairs = np.concatenate(
                 [np.asarray(p.pairs, dtype=np.int64).reshape(-1, 2) for p in reports]
             )
-            agents = np.repeat(self.everyone, [len(p.times) for p in reports])
+            agents = np.repeat(self.everyone, [len(t) for t in stamps])
             order = np.lexsort((agents, times))
             k = first_doubling_trigger(pairs, order, visits, epoch_start, until >= T)
             if k >= 0:
@@ -272,9 +279,9 @@ class Coordinator(PooledSamples):
         await self._collect_counts()
         return tau
 
-    async def _scheduled_cut(self, start: float) -> float | None:
+    async def _scheduled_cut(self, start: float, period: float) -> float | None:
         """One epoch of the periodic baseline: a sync at the next multiple of ``period``."""
-        boundary = start + self.period
+        boundary = start + period
         if boundary >= self.horizon_ticks:
             await self.transport.broadcast(self.everyone, msg.Advance(self.epoch, self.horizon))
             await self._gather(self.everyone, msg.Progress)

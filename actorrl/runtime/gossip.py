@@ -48,9 +48,13 @@ class Aggregate(msg.Message, frozen=True):
     sender: int
     down: bool
     steps: int
-    transitions: list[tuple[int, int, int, int]]
-    pairs: list[tuple[int, int]]
-    reward_sums: list[float]
+    transitions: msg.Rows
+    pairs: msg.Pairs
+    reward_sums: msg.Times
+
+
+Traffic = msg.SyncRequest | msg.Counts | Aggregate
+"""What peers send each other."""
 
 
 class Peer(AgentCore, PooledSamples):
@@ -74,7 +78,7 @@ class Peer(AgentCore, PooledSamples):
         self.counts = PooledCounts(self.env.offsets, self.env.next_states, self.env.n_states,
                                    self.env.n_actions)
         self.policies: list[np.ndarray] = []
-        self.outbox: list[tuple[int, msg.Message]] = []
+        self.outbox: list[tuple[int, Traffic]] = []
         self.members = set(range(agents))  # the peers this one believes alive
         self.alive = True
         self._new_epoch(0)
@@ -83,8 +87,8 @@ class Peer(AgentCore, PooledSamples):
     def _new_epoch(self, epoch: int) -> None:
         self.stop: float | None = None
         self.seen: set[tuple[int, int, str]] = set()
-        self.deltas: dict[int, msg.Message] = {}
-        self.up: dict[int, msg.Message] = {}
+        self.deltas: dict[int, msg.Counts] = {}
+        self.up: dict[int, Aggregate] = {}
         self.synced = False
         self.sync_epoch = epoch
 
@@ -136,7 +140,7 @@ class Peer(AgentCore, PooledSamples):
         if self.stop is None:
             self._pause(now)
 
-    def receive(self, src: int, message: msg.Message, now: float) -> None:
+    def receive(self, src: int, message: Traffic, now: float) -> None:
         """Handle one delivery from neighbour ``src`` at simulated time ``now``."""
         if message.epoch != self.epoch:
             raise RuntimeError(f"peer {self.index} got epoch {message.epoch} traffic in "
@@ -165,7 +169,8 @@ class Peer(AgentCore, PooledSamples):
     def _pause(self, now: float) -> None:
         self.stop = now
         kept, own = self.cut_and_take(now)
-        if kept and self.trigger_time < self.horizon_ticks:  # it requested the sync
+        # it requested the sync (a kept trigger has a time)
+        if kept and self.trigger_time is not None and self.trigger_time < self.horizon_ticks:
             request = self.sync_request()
             self.seen.add(_identity(request))
             self._forward(request)
@@ -198,10 +203,10 @@ class Peer(AgentCore, PooledSamples):
             self.seen.add(_identity(total))
             self._forward(total)
 
-    def _merge(self, counts: msg.Message) -> None:
+    def _merge(self, counts: msg.Counts | Aggregate) -> None:
         self.counts.add(*msg.count_arrays(counts), counts.steps)
 
-    def _forward(self, message: msg.Message, exclude: int = -1) -> None:
+    def _forward(self, message: Traffic, exclude: int = -1) -> None:
         for v in self._links(exclude):
             if isinstance(message, Aggregate) and self.tree and v == self.parent:
                 continue  # the total only travels down
@@ -220,10 +225,11 @@ def _digest(peer: Peer) -> str:
     return h.hexdigest()
 
 
-def _identity(message: msg.Message) -> tuple[int, int, str]:
-    origin = getattr(message, "agent", None)
-    if origin is None:
+def _identity(message: Traffic) -> tuple[int, int, str]:
+    if isinstance(message, Aggregate):
         origin = -1 if message.down else message.sender
+    else:
+        origin = message.agent
     return (message.epoch, origin, message.KIND)
 
 
@@ -316,7 +322,7 @@ class GossipDriver:
             window *= 2.0
             until = min(T, until + window)
         live = [p for p in peers if p.alive]
-        stops = [p.stop for p in live]
+        stops = [p.stop for p in live if p.stop is not None]  # all: the loop ended so
         end = max(stops)
         if end >= T:
             self._finish()
@@ -396,7 +402,7 @@ class GossipDriver:
             if peer.stop is None:
                 peer.advance(T)
                 # a request sent before the horizon counts even if no sync can follow it
-                if peer.cut(T) and peer.trigger_time < T:
+                if peer.cut(T) and peer.trigger_time is not None and peer.trigger_time < T:
                     peer.sync_request()
         self.log.reports = [peer.finish() for peer in self.peers]
 

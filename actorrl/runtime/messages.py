@@ -11,7 +11,7 @@ time (``res.control_messages``).
 
 from __future__ import annotations
 
-from typing import Annotated, ClassVar
+from typing import TYPE_CHECKING, Annotated, ClassVar, Protocol
 
 import msgspec
 import numba as nb
@@ -26,6 +26,19 @@ Count = Annotated[int, msgspec.Meta(ge=1, le=MAX_INT)]
 """A sample count of an upload row: at least 1."""
 Time = Annotated[float, msgspec.Meta(ge=0.0)]
 """A simulated time: never negative."""
+
+if TYPE_CHECKING:  # in-process, these fields may also hold numpy arrays
+    Indices = list[Index] | np.ndarray
+    IndexTable = list[list[Index]] | np.ndarray
+    Rows = list[tuple[Index, Index, Index, Count]] | np.ndarray
+    Pairs = list[tuple[Index, Index]] | np.ndarray
+    Times = list[Time] | np.ndarray
+else:  # what msgspec decodes and validates
+    Indices = list[Index]
+    IndexTable = list[list[Index]]
+    Rows = list[tuple[Index, Index, Index, Count]]
+    Pairs = list[tuple[Index, Index]]
+    Times = list[Time]
 
 
 class Message(msgspec.Struct, tag=True, frozen=True, array_like=False,
@@ -43,8 +56,8 @@ class Policy(Message, frozen=True):
     KIND: ClassVar[str] = "policy"
     epoch: Index
     time: Time
-    policy: list[Index]
-    visits: list[list[Index]]
+    policy: Indices
+    visits: IndexTable
     agents: Index | None = None  # the fleet's size M now (agents can be lost over HTTP)
 
 
@@ -76,9 +89,9 @@ class Counts(Message, frozen=True):
     epoch: Index
     agent: Index
     steps: Index
-    transitions: list[tuple[Index, Index, Index, Count]]
-    pairs: list[tuple[Index, Index]]
-    reward_sums: list[Time]
+    transitions: Rows
+    pairs: Pairs
+    reward_sums: Times
 
 
 class Advance(Message, frozen=True):
@@ -104,8 +117,8 @@ class Progress(Message, frozen=True):
     agent: Index
     time: Time
     trigger: Time | None = None
-    times: list[Time] | None = None
-    pairs: list[tuple[Index, Index]] | None = None
+    times: Times | None = None
+    pairs: Pairs | None = None
 
 
 class Finish(Message, frozen=True):
@@ -163,25 +176,36 @@ def encode(message: Message) -> bytes:
     return _encoder.encode(message)
 
 
-def decode(data: bytes) -> Message:
+def decode(data: bytes) -> AnyMessage:
     """A message from its wire form (raises ``msgspec.ValidationError`` on bad input)."""
     return _decoder.decode(data)
 
 
-def add_counts(message: Counts, transitions: np.ndarray, reward_sums: np.ndarray) -> None:
+class Sparse(Protocol):
+    """Sparse samples as :class:`Counts` (and gossip's aggregates) carry them."""
+
+    @property
+    def transitions(self) -> Rows: ...
+    @property
+    def pairs(self) -> Pairs: ...
+    @property
+    def reward_sums(self) -> Times: ...
+
+
+def add_counts(message: Sparse, transitions: np.ndarray, reward_sums: np.ndarray) -> None:
     """Add a :class:`Counts` message's samples to dense arrays in place."""
     _add_sparse(*count_arrays(message), transitions, reward_sums)
 
 
-def count_arrays(message: Counts) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def count_arrays(message: Sparse) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """A :class:`Counts` message's ``[s, a, s_next, count]`` rows, ``[s, a]`` pairs and
     reward sums as arrays (decoded from the wire they are lists)."""
     rows, pairs, sums = message.transitions, message.pairs, message.reward_sums
-    if type(rows) is not np.ndarray:
-        rows = np.asarray(rows, dtype=np.int64).reshape(-1, 4)
-        pairs = np.asarray(pairs, dtype=np.int64).reshape(-1, 2)
-        sums = np.asarray(sums, dtype=np.float64)
-    return rows, pairs, sums
+    if isinstance(rows, np.ndarray):
+        return rows, np.asarray(pairs), np.asarray(sums)
+    return (np.asarray(rows, dtype=np.int64).reshape(-1, 4),
+            np.asarray(pairs, dtype=np.int64).reshape(-1, 2),
+            np.asarray(sums, dtype=np.float64))
 
 
 @nb.njit(cache=True)
