@@ -174,7 +174,7 @@ def optimal_policy(mdp: TabularMDP, tol: float = 1e-10, *, max_iter: int = MAX_I
 
 def _adjacency(p: np.ndarray) -> np.ndarray:
     """``adj[s, s']``: some action moves ``s`` to ``s'`` with positive probability."""
-    return (p > 0).any(axis=1)
+    return np.any(p > 0, axis=1)
 
 
 def _reachable(adj: np.ndarray, start: int) -> np.ndarray:
@@ -183,7 +183,7 @@ def _reachable(adj: np.ndarray, start: int) -> np.ndarray:
     seen[start] = True
     frontier = seen.copy()
     while frontier.any():
-        frontier = adj[frontier].any(axis=0) & ~seen
+        frontier = np.any(adj[frontier], axis=0) & ~seen
         seen |= frontier
     return seen
 
@@ -196,7 +196,7 @@ def _distances_to(adj: np.ndarray, target: int) -> np.ndarray:
     level = 0
     while frontier.any():
         level += 1
-        frontier = adj[:, frontier].any(axis=1) & (dist < 0)
+        frontier = np.any(adj[:, frontier], axis=1) & (dist < 0)
         dist[frontier] = level
     return dist
 
@@ -212,9 +212,9 @@ def _proper_region(p: np.ndarray, target: int) -> tuple[np.ndarray, np.ndarray, 
     support = p > 0
     good = np.ones(p.shape[0], dtype=bool)
     while True:
-        allowed = ~(support & ~good[None, None, :]).any(axis=2)  # (S, A)
+        allowed = ~np.any(support & ~good[None, None, :], axis=2)  # (S, A)
         allowed[target] = True
-        adj = (support & allowed[:, :, None]).any(axis=1)
+        adj = np.any(support & allowed[:, :, None], axis=1)
         dist = _distances_to(adj, target)
         now = dist >= 0
         if (now == good).all():

@@ -198,7 +198,7 @@ def random_regular(n: int, degree: int = 3, seed: int = 0,
 
 
 def from_edges(n: int, edges: Iterable[Sequence[int]]) -> Topology:
-    return Topology(n, tuple(tuple(e) for e in edges), "edges")  # type: ignore[arg-type]
+    return Topology(n, tuple((u, v) for u, v in edges), "edges")
 
 
 def resolve(spec: object, n: int, seed: int = 0) -> Topology:

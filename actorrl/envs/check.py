@@ -59,11 +59,12 @@ def check_mdp(mdp_like: Any, *, communicating: bool = True) -> TabularMDP:
             MDPWarning,
             stacklevel=2,
         )
-    adj = (mdp.transitions > 0).any(axis=1)
+    adj = np.any(mdp.transitions > 0, axis=1)
+    assert mdp.initial is not None  # a TabularMDP always has its start law
     seen = mdp.initial > 0
     frontier = seen.copy()
     while frontier.any():
-        frontier = adj[frontier].any(axis=0) & ~seen
+        frontier = np.any(adj[frontier], axis=0) & ~seen
         seen |= frontier
     if not seen.all():
         lost = np.flatnonzero(~seen)

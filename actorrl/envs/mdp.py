@@ -214,30 +214,38 @@ class TabularMDP:
 
     def render(self, policy: Sequence[int] | np.ndarray | None = None) -> str:
         """A short text summary; with ``policy`` (one action per state) also its actions."""
+        state_names, action_names = self._labels()
         lines = [
             f"{type(self).__name__} {self.name!r}: {self.n_states} states, "
-            f"{self.n_actions} actions ({', '.join(self.action_names)}), "
+            f"{self.n_actions} actions ({', '.join(action_names)}), "
             f"{'deterministic' if self.deterministic_rewards else 'Bernoulli'} rewards in "
             f"[{self.rewards.min():.4g}, {self.rewards.max():.4g}]"
         ]
         if policy is not None:
             actions = _policy_array(policy, self.n_states, self.n_actions)
             lines += [
-                f"  {self.state_names[s]}: {self.action_names[a]}" for s, a in enumerate(actions)
+                f"  {state_names[s]}: {action_names[a]}" for s, a in enumerate(actions)
             ]
         return "\n".join(lines)
 
     def to_dict(self) -> dict[str, Any]:
         """Plain lists and scalars (JSON/msgpack friendly); inverse of :meth:`from_dict`."""
+        state_names, action_names = self._labels()
+        assert self.initial is not None  # set by __post_init__
         return {
             "transitions": self.transitions.tolist(),
             "rewards": self.rewards.tolist(),
             "initial": self.initial.tolist(),
             "deterministic_rewards": self.deterministic_rewards,
             "name": self.name,
-            "state_names": list(self.state_names),
-            "action_names": list(self.action_names),
+            "state_names": list(state_names),
+            "action_names": list(action_names),
         }
+
+    def _labels(self) -> tuple[tuple[str, ...], tuple[str, ...]]:
+        """The state and action names (never None once constructed)."""
+        assert self.state_names is not None and self.action_names is not None
+        return self.state_names, self.action_names
 
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> TabularMDP:

@@ -147,11 +147,11 @@ def from_gymnasium(
 
 
 def _reachable_from(p: np.ndarray, start: np.ndarray) -> np.ndarray:
-    adj = (p > 0).any(axis=1)
+    adj = np.any(p > 0, axis=1)
     seen = start.copy()
     frontier = seen.copy()
     while frontier.any():
-        frontier = adj[frontier].any(axis=0) & ~seen
+        frontier = np.any(adj[frontier], axis=0) & ~seen
         seen |= frontier
     return seen
 
