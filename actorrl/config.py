@@ -13,7 +13,7 @@ from __future__ import annotations
 import math
 import numbers
 from collections.abc import Sequence
-from typing import Any
+from typing import Any, TypeGuard
 
 import msgspec
 import numpy as np
@@ -232,7 +232,7 @@ def _topology(value: Any, agents: int) -> Any:
     edges = []
     for j, edge in enumerate(value):
         pair = list(edge) if isinstance(edge, Sequence | np.ndarray) else [edge]
-        if len(pair) != 2 or not all(_is_int(v) and v >= 0 for v in pair):
+        if len(pair) != 2 or not all(_is_int(v) and int(v) >= 0 for v in pair):
             shown = "[" + ", ".join(map(_shown, pair)) + "]"
             raise ConfigError(f"topology[{j}]", "an edge is a pair [u, v] of peer indices "
                                                 f"(integers >= 0), got {shown}")
@@ -317,7 +317,7 @@ def _choice(key: str, value: object, allowed: tuple[str, ...]) -> None:
         raise ConfigError(key, f"unknown {key} {value!r}; allowed: {', '.join(allowed)}")
 
 
-def _is_int(value: object) -> bool:
+def _is_int(value: object) -> TypeGuard[numbers.Integral]:
     return isinstance(value, numbers.Integral) and not isinstance(value, bool)
 
 
@@ -328,14 +328,14 @@ def _positive_int(key: str, value: object) -> int:
 
 
 def _seed(value: object) -> int:
-    if not _is_int(value) or not 0 <= value < 2**63:
+    if not _is_int(value) or not 0 <= int(value) < 2**63:
         raise ConfigError("seed", f"must be an integer in [0, 2**63), got {value!r}")
     return int(value)
 
 
 def _time(key: str, value: object, minimum: float = 0.0) -> float:
     if (isinstance(value, bool) or not isinstance(value, numbers.Real)
-            or not (math.isfinite(value) and value >= minimum)):
+            or not (math.isfinite(value) and float(value) >= minimum)):
         raise ConfigError(key, f"must be a finite number >= {minimum:g} (simulated time), "
                                f"got {value!r}")
     return float(value)

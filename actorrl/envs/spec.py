@@ -19,7 +19,7 @@ import inspect
 import zipfile
 from collections.abc import Callable
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 import msgspec
 import numpy as np
@@ -71,7 +71,7 @@ def arrays(file: str, deterministic_rewards: bool = False) -> TabularMDP:
 def gymnasium(
     id: str,
     make: dict[str, Any] | None = None,
-    reward_range: tuple[float, float] | str | None = None,
+    reward_range: tuple[float, float] | list[float] | Literal["auto"] | None = None,
     prune_unreachable: bool = False,
     deterministic_rewards: bool | None = None,
     name: str | None = None,
@@ -88,8 +88,9 @@ def gymnasium(
         raise ConfigError("environment.id", f"Gymnasium has no environment {id!r}: {exc}") from None
     except TypeError as exc:
         raise ConfigError("environment.make", f"{id}: {exc}") from None
-    if isinstance(reward_range, list):
-        reward_range = tuple(reward_range)
+    if isinstance(reward_range, list):  # from TOML
+        lo, hi = reward_range
+        reward_range = (lo, hi)
     try:
         return from_gymnasium(env, reward_range=reward_range, prune_unreachable=prune_unreachable,
                               deterministic_rewards=deterministic_rewards, name=name or id)

@@ -343,7 +343,7 @@ def _environments(raw: _ScenarioFile, base: Path, source: str) -> tuple[Environm
         return (_environment(raw.environment, "environment", None, base, source),)
     if not raw.environments:
         raise ScenarioError(source, "environments", "must not be empty")
-    specs = []
+    specs: list[EnvironmentSpec] = []
     for e, table in enumerate(raw.environments):
         path = f"environments[{e}]"
         name = table.get("name")
@@ -463,7 +463,10 @@ def _options(table: Any, point: _Point, run: RunTable, source: str) -> Any:
 
 def _key_path(key: str, point: _Point, run: RunTable) -> str:
     """The scenario key path of a :class:`RunConfig` option's ``key`` at ``point``."""
-    field, rest = re.fullmatch(r"([a-z_]+)(.*)", key).groups()
+    match = re.fullmatch(r"([a-z_]+)(.*)", key)
+    if match is None:
+        return key
+    field, rest = match.groups()
     table = isinstance(run.speeds, SpeedsTable)
     if field == "environment":
         return point.environment + rest
@@ -638,7 +641,8 @@ def _translate(exc: msgspec.ValidationError, source: str) -> ScenarioError:
 
 def _toml_types(spec: str) -> list[str]:
     names = (t.strip() for t in spec.split("|"))
-    return [_TOML_TYPES.get(n, n) for n in names if _TOML_TYPES.get(n, n) is not None]
+    types = (_TOML_TYPES.get(n, n) for n in names)
+    return [t for t in types if t is not None]
 
 
 def _allowed_keys(table: str) -> str:

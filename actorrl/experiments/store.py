@@ -444,7 +444,8 @@ def _identity(scenario: dict[str, Any]) -> dict[str, Any]:
     """What makes two scenarios' runs the same: the environments and the run settings,
     seeds and unset keys aside."""
     run = {k: v for k, v in scenario.get("run", {}).items() if k != "seeds" and v is not None}
-    environments = {k: scenario[k] for k in ("environment", "environments") if k in scenario}
+    environments: dict[str, Any] = {k: scenario[k] for k in ("environment", "environments")
+                                    if k in scenario}
     return {**environments, "run": run}
 
 

@@ -239,7 +239,7 @@ class AgentActor(AgentCore):
         self.transport = transport
         self.clock = clock
         self.policies_seen = False
-        self.answered: tuple[int, list[msg.Message]] = (-1, [])
+        self.answered: tuple[int, list[msg.SyncRequest | msg.Counts]] = (-1, [])
 
     async def run(self) -> None:
         """Serve messages until :class:`~actorrl.runtime.messages.Finish`."""

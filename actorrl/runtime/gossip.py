@@ -78,7 +78,7 @@ class Peer(AgentCore, PooledSamples):
         self.counts = PooledCounts(self.env.offsets, self.env.next_states, self.env.n_states,
                                    self.env.n_actions)
         self.policies: list[np.ndarray] = []
-        self.outbox: list[tuple[int, Traffic]] = []
+        self.outbox: list[tuple[int, msg.Message]] = []  # Traffic, or a service's own
         self.members = set(range(agents))  # the peers this one believes alive
         self.alive = True
         self._new_epoch(0)

@@ -159,6 +159,8 @@ class AgentState(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
 
 
 AnyMessage = Policy | SyncRequest | Pause | Counts | Advance | Progress | Finish | Report
+AgentMessage = SyncRequest | Counts | Progress | Report
+"""What an agent sends the coordinator."""
 
 def encode_hook(obj: object) -> object:
     """msgspec's hook for numpy payloads: they encode as the equivalent lists."""

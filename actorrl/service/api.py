@@ -120,7 +120,7 @@ class Context:
     log: SyncLog
 
 
-def check_message(message: msg.Message, plan: RunPlan, epoch: int,
+def check_message(message: msg.AgentMessage, plan: RunPlan, epoch: int,
                   context: Context | None = None) -> None:
     """Semantic checks of an agent's message against the run (raise :class:`Invalid`):
     422 for what the served OpenAPI document excludes (indices, times beyond the plan),
@@ -219,7 +219,7 @@ def check_counts(message: msg.Counts, n_states: int, n_actions: int, *,
                                "(rewards lie in [0, 1])")
 
 
-def check_against_run(message: msg.Message, plan: RunPlan, context: Context) -> None:
+def check_against_run(message: msg.AgentMessage, plan: RunPlan, context: Context) -> None:
     """The message against the event it answers and the steps its agent can have made
     (raise :class:`Invalid` 409). Durations are a pure function of the step, so counts,
     times and step totals are exact where the event is known."""
@@ -263,8 +263,8 @@ def check_against_run(message: msg.Message, plan: RunPlan, context: Context) -> 
     if isinstance(message, msg.Counts):
         previous = 0.0 if epoch == 0 else context.grants.cut(agent, epoch - 1)
         if grant is not None and previous is not None:
-            exact = steps.steps_by(grant.until) - steps.steps_by(previous)
-            check_counts(message, plan.n_states, plan.n_actions, exact_steps=exact)
+            made = steps.steps_by(grant.until) - steps.steps_by(previous)
+            check_counts(message, plan.n_states, plan.n_actions, exact_steps=made)
         else:
             most = steps.steps_by(upper) - steps.steps_by(lower, strict=True)
             check_counts(message, plan.n_states, plan.n_actions, max_steps=most)
@@ -301,7 +301,7 @@ def _check_step_list(message: msg.Progress, context: Context, steps: StepBound,
     times, inside the window (up to its end when ``exact``), each with the epoch's
     policy."""
     times, pairs = message.times, message.pairs
-    if not times:
+    if not times or pairs is None:  # pairs come with times (check_steps_reported)
         return
     first = steps.steps_by(times[0], strict=True) + 1
     last = first + len(times) - 1

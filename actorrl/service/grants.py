@@ -36,18 +36,18 @@ class Grants:
 
     def sent(self, agent: int, seq: int, message: msg.Message) -> None:
         """Record event ``seq`` sent to ``agent`` (the transport's hook)."""
-        kind = type(message)
-        if kind is msg.Advance:
-            grant = Grant(kind, message.epoch, message.until, message.upload)
-        elif kind is msg.Pause:
-            grant = Grant(kind, message.epoch, message.until)
-        elif kind is msg.Finish:
-            grant = Grant(kind, None, message.until)
+        if type(message) is msg.Advance:
+            grant = Grant(msg.Advance, message.epoch, message.until, message.upload)
+            if message.upload:
+                self.cuts[agent][message.epoch] = message.until
+        elif type(message) is msg.Pause:
+            grant = Grant(msg.Pause, message.epoch, message.until)
+            self.cuts[agent][message.epoch] = message.until
+        elif type(message) is msg.Finish:
+            grant = Grant(msg.Finish, None, message.until)
         else:
             return
         self.events[agent][seq] = grant
-        if kind is msg.Pause or grant.upload:
-            self.cuts[agent][message.epoch] = message.until
 
     def event(self, agent: int, seq: int) -> Grant | None:
         return self.events[agent].get(seq)

@@ -62,7 +62,8 @@ class _BadRequestFilter(logging.Filter):
                 isinstance(record.exc_info[1], HttpProcessingError):
             error = record.exc_info[1]
             record.msg = "malformed HTTP request from %s refused (%s)"
-            record.args = (*(record.args or ("?",))[:1], type(error).__name__)
+            given = record.args if isinstance(record.args, tuple) else ()
+            record.args = (*(given or ("?",))[:1], type(error).__name__)
             record.exc_info = None
             record.exc_text = None
         return True

@@ -22,7 +22,7 @@ async def run_over_http(plan: RunPlan, host: str = "127.0.0.1") -> SimulationRes
     await runner.setup()
     site = web.TCPSite(runner, host, 0)
     await site.start()
-    port = site._server.sockets[0].getsockname()[1]
+    port = runner.addresses[0][1]
     url = f"http://{host}:{port}"
     try:
         connector = aiohttp.TCPConnector(limit=0)
@@ -33,4 +33,6 @@ async def run_over_http(plan: RunPlan, host: str = "127.0.0.1") -> SimulationRes
             await service.done.wait()
     finally:
         await runner.cleanup()
+    if service.result is None:
+        raise service.error or RuntimeError("the coordinator ended without a result")
     return service.result

@@ -51,7 +51,7 @@ def sign(key: bytes, body: bytes) -> str:
     return hmac.new(key, body, hashlib.sha256).hexdigest()
 
 
-def encode(message: msg.Message) -> bytes:
+def encode(message: msg.Message | Snapshot) -> bytes:
     return msgspec.json.encode(message, enc_hook=msg.encode_hook)
 
 
@@ -219,8 +219,8 @@ async def run_peer(plan: RunPlan, index: int, listen: tuple[str, int],
 
     def sent(task: asyncio.Task) -> None:
         sends.discard(task)
-        if not task.cancelled() and task.exception() is not None:
-            failures.append(task.exception())
+        if not task.cancelled() and (error := task.exception()) is not None:
+            failures.append(error)
 
     def flush() -> None:
         for dst, message in peer.outbox:

@@ -183,7 +183,7 @@ class Ledger:
         self.advanced = 0.0  # this peer's steps are final up to here (no trigger)
         self.reported = -math.inf
         self.visits = [peer.epoch_start.copy()]  # N_k of every epoch so far
-        self.previous: list[msg.Message] = []  # the last synced epoch's requests, counts
+        self.previous: list[GossipMessage] = []  # the last synced epoch's requests, counts
         self._mark_start()
 
     def _mark_start(self) -> None:
@@ -191,6 +191,14 @@ class Ledger:
         peer = self.peer
         self.pooled = (peer.transitions.copy(), peer.reward_sums.copy(), peer.total)
         self.origins = (list(self.steps), list(self.clock), list(self.state))
+
+    @property
+    def pause(self) -> float:
+        """``tau*``, the tick of this epoch's pause (once fixed)."""
+        if self.tau is None:
+            raise RuntimeError(f"peer {self.peer.index} has not fixed epoch {self.epoch}'s "
+                               "pause")
+        return self.tau
 
     # -- this peer's own progress ----------------------------------------------------------
     def step(self, now: float) -> None:
@@ -271,7 +279,7 @@ class Ledger:
             raise Invalid(422, f"{what} {t}: {exc}") from None
 
     # -- messages from neighbours ----------------------------------------------------------
-    def accept(self, sender: int, message: msg.Message) -> bool:
+    def accept(self, sender: int, message: GossipMessage) -> bool:
         """Check ``message`` from neighbour ``sender`` and apply it; False if it is a
         duplicate (no effect). Raises :class:`Invalid` and changes nothing on refusal."""
         if not 0 <= message.agent < self.agents:
@@ -302,6 +310,7 @@ class Ledger:
     def _accept_reached(self, sender: int, wire: Reached, report: Reached) -> bool:
         """``wire`` as received, ``report`` the same in ticks."""
         rnd = self.round if report.epoch == self.epoch else self.following
+        assert rnd is not None  # accept() takes next-epoch reports once tau* is fixed
         if report.agent == self.peer.index:
             try:
                 new, consistent = rnd.check(report), True
@@ -324,11 +333,11 @@ class Ledger:
         o = request.agent
         if not (self.round.trigger[o] == self.tau == self._tick(request.time, "time")):
             raise Invalid(422, f"peer {o} has no kept trigger at {request.time} in epoch "
-                               f"{self.epoch}: the epoch pauses at {self.grid.time(self.tau)}")
+                               f"{self.epoch}: the epoch pauses at {self.grid.time(self.pause)}")
         if o in self.requests:
             return False
         self.requests.add(o)
-        self.peer.receive(sender, request, self.tau)
+        self.peer.receive(sender, request, self.pause)
         return True
 
     def _accept_counts(self, sender: int, counts: msg.Counts) -> bool:
@@ -340,7 +349,7 @@ class Ledger:
                                "another copy with different content came first")
         self._check_counts(counts)
         self._record_counts(counts)
-        self.peer.receive(sender, counts, self.tau)
+        self.peer.receive(sender, counts, self.pause)
         return True
 
     # -- checks ----------------------------------------------------------------------------
@@ -360,22 +369,23 @@ class Ledger:
         if len({tuple(p) for p in counts.pairs}) != len(counts.pairs) or len(
                 counts.pairs) != len(visits):
             raise Invalid(422, "give each visited pair [s, a] exactly once in pairs")
-        steps, last = self._steps_by(o, self.tau)
+        tau = self.pause
+        steps, last = self._steps_by(o, tau)
         if counts.steps not in steps:
             raise Invalid(422, f"peer {o} completes {steps.start} steps in epoch "
-                               f"{self.epoch} (by {self.grid.time(self.tau)}), not "
+                               f"{self.epoch} (by {self.grid.time(tau)}), not "
                                f"{counts.steps}")
         limits = self.limits
         at_limit = sum(count == limits[s, a] for (s, a), count in visits.items())
         over = [(s, a) for (s, a), count in visits.items() if count > limits[s, a]]
-        requester = self.round.trigger[o] == self.tau
+        requester = self.round.trigger[o] == tau
         if over or at_limit != int(requester):
             raise Invalid(422, f"peer {o}'s visits {over or sorted(visits)} do not fit the "
                                f"trigger rule: its epoch ends at its first trigger"
                                + (" (it requested this sync)" if requester else ""))
-        if counts.steps and requester and not self._same_time(last(counts.steps), self.tau):
+        if counts.steps and requester and not self._same_time(last(counts.steps), tau):
             raise Invalid(422, f"peer {o}'s trigger step does not complete at "
-                               f"{self.grid.time(self.tau)}")
+                               f"{self.grid.time(tau)}")
         balance = np.zeros(plan.n_states, dtype=np.int64)
         for s, _, s2, count in counts.transitions:
             balance[s] += count
@@ -418,7 +428,7 @@ class Ledger:
 
     def _record_counts(self, counts: msg.Counts) -> None:
         o = counts.agent
-        _, last = self._steps_by(o, self.tau)
+        _, last = self._steps_by(o, self.pause)
         self.clock[o] = last(counts.steps) if counts.steps else self.clock[o]
         self.steps[o] += counts.steps
         balance = np.zeros(self.plan.n_states, dtype=np.int64)
@@ -442,7 +452,8 @@ class Ledger:
         if tau >= self.horizon:  # nobody triggered before the horizon: the run is over
             self.over = True
             peer.advance(self.horizon)
-            if peer.cut(self.horizon) and peer.trigger_time < self.horizon:
+            if (peer.cut(self.horizon) and peer.trigger_time is not None
+                    and peer.trigger_time < self.horizon):
                 peer.sync_request()  # (cannot happen: a trigger before T fixes a pause)
             return
         # the fewest visits of a pair that trigger: visits * scale >= max(1, N_k) * share
@@ -461,14 +472,16 @@ class Ledger:
 
     def next_epoch(self) -> None:
         """Synchronise on the pooled counts and start the next epoch."""
-        peer = self.peer
+        peer, tau, following = self.peer, self.pause, self.following
+        if following is None:
+            raise RuntimeError(f"peer {peer.index} has no reports of epoch {self.epoch + 1}")
         self.previous = self._synced_messages()
         peer.synchronize()
         peer._new_epoch(peer.epoch)
-        self.sync_times.append(self.tau)
+        self.sync_times.append(tau)
         self.epoch += 1
-        self.round, self.following = self.following, None
-        self.advanced = self.tau
+        self.round, self.following = following, None
+        self.advanced = tau
         self.reported = -math.inf
         self.tau = None
         self.accepted = {}
@@ -481,14 +494,14 @@ class Ledger:
         """What a replacement of any neighbour needs: the run's history up to this epoch's
         start and every message of this epoch (and the next) this peer has accepted."""
         transitions, reward_sums, total = self.pooled
-        messages: list[msg.Message] = []
+        messages: list[GossipMessage] = []
         for rnd in (self.round, self.following):
             if rnd is None:
                 continue
             for o in range(self.agents):
-                if rnd.trigger[o] is not None:
-                    messages.append(self._sent(Reached(rnd.epoch, o, rnd.trigger[o],
-                                                       rnd.trigger[o])))
+                trigger = rnd.trigger[o]
+                if trigger is not None:
+                    messages.append(self._sent(Reached(rnd.epoch, o, trigger, trigger)))
                 elif rnd.bound[o] > -math.inf:
                     messages.append(self._sent(Reached(rnd.epoch, o, rnd.bound[o])))
         # the previous epoch's too: a neighbour may still be in it
@@ -501,10 +514,10 @@ class Ledger:
                         reward_sums.tolist(), int(total), steps, times(clock).tolist(),
                         state, messages)
 
-    def _synced_messages(self) -> list[msg.Message]:
+    def _synced_messages(self) -> list[GossipMessage]:
         """The epoch's requests and counts accepted here (as sent)."""
         time = self.grid.time
-        return [*(msg.SyncRequest(self.epoch, o, time(self.tau)) for o in sorted(self.requests)),
+        return [*(msg.SyncRequest(self.epoch, o, time(self.pause)) for o in sorted(self.requests)),
                 *(self.accepted[o] for o in sorted(self.accepted))]
 
     def restore(self, snapshot: Snapshot) -> None:

@@ -26,6 +26,7 @@ import signal
 import time
 from collections import Counter
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import msgspec
 from aiohttp import WSMsgType, web
@@ -40,6 +41,9 @@ from actorrl.service.grants import Grants
 from actorrl.service.limits import AgentSlots, RateLimit, quiet_bad_requests
 from actorrl.service.membership import AGENT_KEY, Membership, same_secret
 from actorrl.service.store import StateStore
+
+if TYPE_CHECKING:
+    from actorrl.result import SimulationResult
 
 MAX_BODY = 1 << 20
 KILL_AFTER_CUT = "ACTORRL_FAULT_KILL_AFTER_CUT"  # an epoch: die once its cut is saved
@@ -75,7 +79,7 @@ class CoordinatorService:
         self.uploads: set[tuple[int, int]] = set()
         self.agent_accounting = api_counters()
         self.task: asyncio.Task | None = None
-        self.result = None
+        self.result: SimulationResult | None = None
         self.error: Exception | None = None
         self.done = asyncio.Event()
         self.restarts = 0
@@ -85,15 +89,14 @@ class CoordinatorService:
         self.coordinator.on_cut = self._cut
         self.coordinator.on_sync = self._synced
         if self.store is not None:
-            self._load()
+            self._load(self.store)
         self.members = Membership(plan, self.store)
         self.keys, self.replacements = self.members.keys, self.members.replacements
         self.joined.update(self.keys)  # after a restart the members rejoin with their keys
         self.live = live.FleetMonitor(plan, self.coordinator, resumed=self.resume is not None)
 
     # -- durable state ---------------------------------------------------------------------
-    def _load(self) -> None:
-        store = self.store
+    def _load(self, store: StateStore) -> None:
         saved = store.get("plan")
         mine = msgspec.json.encode(self.plan).decode()
         if saved is not None and saved != mine:
@@ -246,7 +249,7 @@ class CoordinatorService:
             self._refuse_lost(agent)
             if agent not in members.keys:
                 key = members.admit(agent)
-            elif members.holds(agent, given):
+            elif given is not None and members.holds(agent, given):
                 key = given  # the same process, reconnecting
             elif self._live(agent):
                 raise api.Invalid(409, f"agent {agent} is held by a live process "
@@ -296,13 +299,12 @@ class CoordinatorService:
         accounting.messages, accounting.bytes, accounting.control_messages = self._totals()
         return accounting
 
-    def _totals(self) -> tuple[Counter, Counter, Counter]:
+    def _totals(self) -> tuple[Counter[str], Counter[str], Counter[str]]:
         """Messages, bytes and control messages by kind, the agents' posts included."""
-        accounting = self.transport.accounting
-        return tuple(Counter(mine) + Counter(self.agent_accounting[theirs])
-                     for mine, theirs in ((accounting.messages, "messages"),
-                                          (accounting.bytes, "bytes"),
-                                          (accounting.control_messages, "control")))
+        mine, theirs = self.transport.accounting, self.agent_accounting
+        return (Counter(mine.messages) + Counter(theirs["messages"]),
+                Counter(mine.bytes) + Counter(theirs["bytes"]),
+                Counter(mine.control_messages) + Counter(theirs["control"]))
 
     async def websocket(self, request: web.Request) -> web.WebSocketResponse:
         agent, after = self._agent_query(request)

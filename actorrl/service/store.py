@@ -12,6 +12,7 @@ from __future__ import annotations
 import json
 import sqlite3
 from pathlib import Path
+from typing import overload
 
 import msgspec
 import numpy as np
@@ -48,6 +49,11 @@ class StateStore:
         self.db.close()
 
     # -- meta ----------------------------------------------------------------------------------
+    @overload
+    def get(self, key: str) -> str | None: ...
+    @overload
+    def get(self, key: str, default: str) -> str: ...
+
     def get(self, key: str, default: str | None = None) -> str | None:
         row = self.db.execute("SELECT value FROM meta WHERE key = ?", (key,)).fetchone()
         return default if row is None else row[0]
@@ -120,7 +126,7 @@ class StateStore:
     def uploads(self, epoch: int) -> list[msg.Counts]:
         rows = self.db.execute("SELECT message FROM uploads WHERE epoch = ? ORDER BY agent",
                                (epoch,)).fetchall()
-        return [msg.decode(row[0]) for row in rows]
+        return [_counts(row[0]) for row in rows]
 
     def acknowledged_samples(self) -> int:
         """Samples in the snapshot plus those of acknowledged uploads not synced yet."""
@@ -138,3 +144,11 @@ class StateStore:
     def cut(self, epoch: int) -> dict[int, float] | None:
         row = self.db.execute("SELECT stops FROM cuts WHERE epoch = ?", (epoch,)).fetchone()
         return None if row is None else {int(k): v for k, v in json.loads(row[0]).items()}
+
+
+def _counts(data: bytes) -> msg.Counts:
+    """A stored upload: a :class:`~actorrl.runtime.messages.Counts` message."""
+    message = msg.decode(data)
+    if not isinstance(message, msg.Counts):
+        raise ValueError(f"the uploads table holds a {type(message).__name__} message")
+    return message

@@ -12,7 +12,7 @@ from collections import Counter
 from collections.abc import Awaitable, Callable
 from functools import partial
 
-from actorrl.runtime.messages import Message, encode
+from actorrl.runtime.messages import AnyMessage, Message, encode
 
 
 class Accounting:
@@ -63,32 +63,32 @@ class Transport(ABC):
         self.accounting = Accounting(protocol)
 
     @abstractmethod
-    async def to_coordinator(self, message: Message) -> None:
+    async def to_coordinator(self, message: AnyMessage) -> None:
         """Send ``message`` from an agent to the coordinator."""
 
     @abstractmethod
-    async def to_agent(self, agent: int, message: Message) -> None:
+    async def to_agent(self, agent: int, message: AnyMessage) -> None:
         """Send ``message`` from the coordinator to ``agent``."""
 
-    async def broadcast(self, agents: list[int], message: Message) -> None:
+    async def broadcast(self, agents: list[int], message: AnyMessage) -> None:
         """Send the same ``message`` to each of ``agents`` (one message per agent)."""
         for agent in agents:
             await self.to_agent(agent, message)
 
     @abstractmethod
-    async def coordinator_inbox(self) -> Message:
+    async def coordinator_inbox(self) -> AnyMessage:
         """The next message for the coordinator."""
 
     @abstractmethod
-    async def agent_inbox(self, agent: int) -> Message:
+    async def agent_inbox(self, agent: int) -> AnyMessage:
         """The next message for ``agent``."""
 
-    def coordinator_receiver(self) -> Callable[[], Awaitable[Message]]:
+    def coordinator_receiver(self) -> Callable[[], Awaitable[AnyMessage]]:
         """A callable awaiting the coordinator's next message (:meth:`coordinator_inbox`;
         a transport may hand out something faster)."""
         return self.coordinator_inbox
 
-    def agent_receiver(self, agent: int) -> Callable[[], Awaitable[Message]]:
+    def agent_receiver(self, agent: int) -> Callable[[], Awaitable[AnyMessage]]:
         """A callable awaiting ``agent``'s next message (:meth:`agent_inbox` bound to it;
         a transport may hand out something faster)."""
         return partial(self.agent_inbox, agent)

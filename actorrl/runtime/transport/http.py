@@ -13,7 +13,7 @@ from __future__ import annotations
 import asyncio
 import contextlib
 import random
-from collections.abc import Awaitable
+from collections.abc import Awaitable, Callable
 
 import aiohttp
 import msgspec
@@ -48,32 +48,33 @@ class HttpServerTransport(Transport):
 
     def __init__(self, agents: int, protocol: bool = True) -> None:
         super().__init__(agents, protocol)
-        self.inbox: Mailbox[msg.Message] = Mailbox()
+        self.inbox: Mailbox[msg.AnyMessage] = Mailbox()
         self.logs: list[list[tuple[int, bytes]]] = [[] for _ in range(agents)]
         self.next_seq = [1] * agents
         self.changed = [asyncio.Event() for _ in range(agents)]
         # per agent, the events sent since its last upload that a replacement needs
-        self.replay: list[list[msg.Message]] = [[] for _ in range(agents)]
-        self.on_event = None  # called with (agent, seq, message) for every event appended
+        self.replay: list[list[msg.AnyMessage]] = [[] for _ in range(agents)]
+        # called with (agent, seq, message) for every event appended
+        self.on_event: Callable[[int, int, msg.AnyMessage], None] | None = None
 
-    async def to_agent(self, agent: int, message: msg.Message) -> None:
+    async def to_agent(self, agent: int, message: msg.AnyMessage) -> None:
         self._append(agent, message, msg.encode(message))
 
-    async def broadcast(self, agents: list[int], message: msg.Message) -> None:
+    async def broadcast(self, agents: list[int], message: msg.AnyMessage) -> None:
         data = msg.encode(message)
         for agent in agents:
             self._append(agent, message, data)
 
-    def coordinator_inbox(self) -> Awaitable[msg.Message]:  # type: ignore[override]
+    def coordinator_inbox(self) -> Awaitable[msg.AnyMessage]:  # type: ignore[override]
         return self.inbox.get()
 
-    async def agent_inbox(self, agent: int) -> msg.Message:
+    async def agent_inbox(self, agent: int) -> msg.AnyMessage:
         raise NotImplementedError("agents read their events over HTTP")
 
-    async def to_coordinator(self, message: msg.Message) -> None:
+    async def to_coordinator(self, message: msg.AnyMessage) -> None:
         raise NotImplementedError("agents POST their messages over HTTP")
 
-    def _append(self, agent: int, message: msg.Message, data: bytes) -> None:
+    def _append(self, agent: int, message: msg.AnyMessage, data: bytes) -> None:
         seq = self._log(agent, data)
         self.accounting.record(message, len(data))
         self._remember(agent, message)
@@ -87,7 +88,7 @@ class HttpServerTransport(Transport):
         self.changed[agent].set()
         return seq
 
-    def _remember(self, agent: int, message: msg.Message) -> None:
+    def _remember(self, agent: int, message: msg.AnyMessage) -> None:
         """Keep what a replacement of ``agent`` needs: the epoch's policy, the latest
         window (it re-runs the steps up to it at once) and what came after it."""
         replay = self.replay[agent]
@@ -107,10 +108,11 @@ class HttpServerTransport(Transport):
         its last upload, numbered anew. Returns how many were re-sent."""
         self.logs[agent] = []
         replay = self.replay[agent]
-        ends = [m for m in replay if type(m) in (msg.Pause, msg.Finish)]
+        ends = [m for m in replay if type(m) is msg.Pause or type(m) is msg.Finish]
         if ends and not any(type(m) is msg.Advance for m in replay):
             # the window was sent before a restart: run up to the cut at once
-            epoch = ends[0].epoch if type(ends[0]) is msg.Pause else replay_epoch(replay)
+            first = ends[0]
+            epoch = first.epoch if type(first) is msg.Pause else replay_epoch(replay)
             window = msg.Advance(epoch, max(m.until for m in ends))
             position = next(i for i, m in enumerate(replay) if m in ends)
             replay.insert(position, window)
@@ -142,7 +144,7 @@ class HttpServerTransport(Transport):
             await asyncio.wait_for(self.changed[agent].wait(), timeout)
 
 
-def replay_epoch(replay: list[msg.Message]) -> int:
+def replay_epoch(replay: list[msg.AnyMessage]) -> int:
     """The epoch of a replay list (its policy's)."""
     return next((m.epoch for m in replay if type(m) is msg.Policy), 0)
 
@@ -165,24 +167,25 @@ class HttpAgentTransport(Transport):
         self.retries = retries
         self.backoff = backoff
         self.on_reconnect = on_reconnect
-        self.checkpoint = None  # the agent's position, sent with each upload
+        # the agent's position, sent with each upload
+        self.checkpoint: Callable[[], msg.AgentState] | None = None
         self.last_seq = 0
         self.socket: aiohttp.ClientWebSocketResponse | None = None
-        self.pending: list[tuple[int, msg.Message]] = []
+        self.pending: list[tuple[int, msg.AnyMessage]] = []
 
     def identify(self, agent: int, key: str) -> None:
         """The slot and key the join gave: every later request sends them."""
         self.agent = agent
         self.headers["X-Agent-Key"] = key
 
-    async def to_coordinator(self, message: msg.Message) -> None:
+    async def to_coordinator(self, message: msg.AnyMessage) -> None:
         state = self.checkpoint() if type(message) is msg.Counts and self.checkpoint else None
         body = msgspec.json.encode(Envelope(self.agent, self.last_seq, message, state),
                                    enc_hook=msg.encode_hook)
         self.accounting.record(message, len(body))
         await self.request("POST", f"/v1/{ENDPOINTS[type(message)]}", data=body)
 
-    async def agent_inbox(self, agent: int) -> msg.Message:
+    async def agent_inbox(self, agent: int) -> msg.AnyMessage:
         while True:
             if self.pending:
                 seq, message = self.pending.pop(0)
@@ -235,10 +238,10 @@ class HttpAgentTransport(Transport):
     def _delay(self, attempt: int) -> float:
         return min(2.0, self.backoff * 2**attempt) * (0.5 + random.random())
 
-    async def to_agent(self, agent: int, message: msg.Message) -> None:
+    async def to_agent(self, agent: int, message: msg.AnyMessage) -> None:
         raise NotImplementedError("the coordinator's events come from the server")
 
-    async def coordinator_inbox(self) -> msg.Message:
+    async def coordinator_inbox(self) -> msg.AnyMessage:
         raise NotImplementedError("the coordinator reads its inbox on the server")
 
     async def close(self) -> None:

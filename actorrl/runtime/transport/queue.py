@@ -5,7 +5,7 @@ from __future__ import annotations
 
 from collections.abc import Awaitable, Callable
 
-from actorrl.runtime.messages import Message
+from actorrl.runtime.messages import AnyMessage
 from actorrl.runtime.transport.base import Transport
 from actorrl.runtime.transport.mailbox import Mailbox
 
@@ -15,30 +15,30 @@ class QueueTransport(Transport):
 
     def __init__(self, agents: int, protocol: bool = True) -> None:
         super().__init__(agents, protocol)
-        self._coordinator: Mailbox[Message] = Mailbox()
-        self._agents: list[Mailbox[Message]] = [Mailbox() for _ in range(agents)]
+        self._coordinator: Mailbox[AnyMessage] = Mailbox()
+        self._agents: list[Mailbox[AnyMessage]] = [Mailbox() for _ in range(agents)]
 
-    async def to_coordinator(self, message: Message) -> None:
+    async def to_coordinator(self, message: AnyMessage) -> None:
         self.accounting.record(message)
         self._coordinator.put(message)
 
-    async def to_agent(self, agent: int, message: Message) -> None:
+    async def to_agent(self, agent: int, message: AnyMessage) -> None:
         self.accounting.record(message)
         self._agents[agent].put(message)
 
-    async def broadcast(self, agents: list[int], message: Message) -> None:
+    async def broadcast(self, agents: list[int], message: AnyMessage) -> None:
         self.accounting.record(message, copies=len(agents))
         for agent in agents:
             self._agents[agent].put(message)
 
-    async def coordinator_inbox(self) -> Message:
+    async def coordinator_inbox(self) -> AnyMessage:
         return await self._coordinator.get()
 
-    async def agent_inbox(self, agent: int) -> Message:
+    async def agent_inbox(self, agent: int) -> AnyMessage:
         return await self._agents[agent].get()
 
-    def coordinator_receiver(self) -> Callable[[], Awaitable[Message]]:
+    def coordinator_receiver(self) -> Callable[[], Awaitable[AnyMessage]]:
         return self._coordinator.get
 
-    def agent_receiver(self, agent: int) -> Callable[[], Awaitable[Message]]:
+    def agent_receiver(self, agent: int) -> Callable[[], Awaitable[AnyMessage]]:
         return self._agents[agent].get
