@@ -155,7 +155,11 @@ class AgentCore:
         return self._kept(buffered, keep), msg.Counts(self.epoch, self.index, steps, rows,
                                                       pairs, sums)
 
-    def _cut_arguments(self, until: float) -> tuple:
+    def _cut_arguments(self, until: float) -> tuple[
+            np.ndarray, np.ndarray, np.ndarray, np.ndarray, bool, np.ndarray, np.ndarray,
+            np.ndarray, float, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray,
+            np.ndarray]:
+        """The arguments of the compiled cut kernels, in their order."""
         env = self.env
         return (env.offsets, env.next_states, env.cdf, env.mean_rewards, env.bernoulli,
                 self.policy, self.ints, self.floats, until, self.states_buffer, self.times_buffer,
