@@ -157,7 +157,11 @@ class AgentCore:
         return self._kept(buffered, keep), msg.Counts(self.epoch, self.index, steps, rows,
                                                       pairs, sums)
 
-    def _cut_arguments(self, until: float) -> tuple:
+    def _cut_arguments(self, until: float) -> tuple[
+            np.ndarray, np.ndarray, np.ndarray, np.ndarray, bool, np.ndarray, np.ndarray,
+            np.ndarray, float, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray,
+            np.ndarray]:
+        """The arguments of the compiled cut kernels, in their order."""
         env = self.env
         return (env.offsets, env.next_states, env.cdf, env.mean_rewards, env.bernoulli,
                 self.policy, self.ints, self.floats, until, self.states_buffer, self.times_buffer,
@@ -189,6 +193,8 @@ class AgentCore:
 
     def sync_request(self) -> msg.SyncRequest:
         """The request of this epoch's kept trigger (counted as sent)."""
+        if self.trigger_time is None:
+            raise RuntimeError(f"agent {self.index} has no kept trigger to request a sync for")
         self.triggers += 1
         return msg.SyncRequest(self.epoch, self.index, self.grid.time(self.trigger_time))
 
@@ -239,7 +245,7 @@ class AgentActor(AgentCore):
         self.transport = transport
         self.clock = clock
         self.policies_seen = False
-        self.answered: tuple[int, list[msg.Message]] = (-1, [])
+        self.answered: tuple[int, list[msg.SyncRequest | msg.Counts]] = (-1, [])
 
     async def run(self) -> None:
         """Serve messages until :class:`~actorrl.runtime.messages.Finish`."""
@@ -249,8 +255,7 @@ class AgentActor(AgentCore):
         ticks = self.grid.ticks  # messages carry times on the grid: exact ticks back
         while True:
             message = await receive()
-            kind = type(message)
-            if kind is msg.Advance:
+            if type(message) is msg.Advance:
                 until = ticks(message.until)
                 self.advance(until, ticks(message.final))
                 if realtime:
@@ -259,24 +264,25 @@ class AgentActor(AgentCore):
                     await send(self.cut_and_take(until)[1])
                 else:
                     await send(self.progress())
-            elif kind is msg.Pause:
+            elif type(message) is msg.Pause:
                 if message.epoch != self.answered[0]:
                     kept, counts = self.cut_and_take(ticks(message.until))
                     self.answered = (message.epoch,
                                      [self.sync_request(), counts] if kept else [counts])
                 for reply in self.answered[1]:  # a pause sent again (reconnection): same answer
                     await send(reply)
-            elif kind is msg.Policy:
+            elif type(message) is msg.Policy:
                 if message.epoch > self.epoch or not self.policies_seen:
                     self.policies_seen = True  # a re-sent policy (reconnection) is ignored
                     self.begin_epoch(message.epoch, message.policy, message.visits,
                                      message.agents)
-            elif kind is msg.Finish:
+            elif type(message) is msg.Finish:
                 # A request sent before the horizon counts even if no sync can follow it.
-                if (self.cut(ticks(message.until))
+                if (self.cut(ticks(message.until)) and self.trigger_time is not None
                         and self.trigger_time < ticks(message.horizon)):
                     await send(self.sync_request())
                 await send(self.finish())
                 return
             else:
-                raise TypeError(f"agent {self.index} cannot handle {kind.__name__}")
+                raise TypeError(
+                    f"agent {self.index} cannot handle {type(message).__name__}")
