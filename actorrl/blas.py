@@ -4,7 +4,8 @@ On a busy machine a multi-threaded BLAS spins its threads against the other work
 solver's small dense solves then take many times longer than on one thread. The
 functions decorated with :func:`single_threaded` run with at most
 ``ACTORRL_BLAS_THREADS`` BLAS threads (an environment variable; default 1, ``"all"``
-keeps the library's own setting).
+keeps the library's own setting). The BLAS libraries are found once, on first use (a
+scan of the loaded libraries costs about 1.5 ms: more than a short run).
 """
 
 from __future__ import annotations
@@ -14,7 +15,7 @@ import os
 from collections.abc import Callable
 from typing import TypeVar
 
-from threadpoolctl import threadpool_limits
+from threadpoolctl import ThreadpoolController
 
 VARIABLE = "ACTORRL_BLAS_THREADS"
 F = TypeVar("F", bound=Callable)
@@ -30,6 +31,12 @@ def limit() -> int | None:
     return int(value)
 
 
+@functools.cache
+def controller() -> ThreadpoolController:
+    """The thread pools of the BLAS libraries loaded (numpy's among them), found once."""
+    return ThreadpoolController()
+
+
 def single_threaded(function: F) -> F:
     """Run ``function`` with the BLAS thread limit of :func:`limit`."""
 
@@ -38,7 +45,7 @@ def single_threaded(function: F) -> F:
         threads = limit()
         if threads is None:
             return function(*args, **kwargs)
-        with threadpool_limits(limits=threads, user_api="blas"):
+        with controller().limit(limits=threads, user_api="blas"):
             return function(*args, **kwargs)
 
     return limited  # type: ignore[return-value]

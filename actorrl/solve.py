@@ -29,6 +29,8 @@ busy machine.
 
 from __future__ import annotations
 
+import hashlib
+from collections import OrderedDict
 from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
@@ -91,13 +93,35 @@ def solve(
     """Optimal gain, bias and policy by RVI on the aperiodicity transform with ``tau``.
 
     Raises :class:`ConvergenceError` if ``span(u_{n+1} - u_n) >= tol`` after
-    ``max_iter`` iterations.
+    ``max_iter`` iterations. The last few solutions are kept, by the MDP's contents: a
+    sweep's runs of one MDP solve it once.
     """
     if not tol > 0:
         raise ValueError(f"tol = {tol!r} must be positive")
     if not 0.0 < tau <= 1.0:
         raise ValueError(f"tau = {tau!r} must lie in (0, 1]")
     p, r = _arrays(mdp)
+    digest = hashlib.blake2b(p.tobytes(), digest_size=16)
+    digest.update(r.tobytes())
+    key = (digest.digest(), p.shape, float(tol), float(tau), int(max_iter))
+    if key in _SOLVED:
+        _SOLVED.move_to_end(key)
+        return _SOLVED[key]
+    solution = _relative_value_iteration(mdp, p, r, tol, tau, max_iter)
+    _SOLVED[key] = solution
+    if len(_SOLVED) > SOLVED_KEPT:
+        _SOLVED.popitem(last=False)
+    return solution
+
+
+SOLVED_KEPT = 16
+"""How many solutions :func:`solve` keeps (least recently used first out)."""
+_SOLVED: OrderedDict[tuple, Solution] = OrderedDict()
+
+
+def _relative_value_iteration(mdp: TabularMDP, p: np.ndarray, r: np.ndarray, tol: float,
+                              tau: float, max_iter: int) -> Solution:
+    """:func:`solve`'s work on the MDP's arrays ``p`` and ``r``."""
     n_states, n_actions = r.shape
     flat = p.reshape(n_states * n_actions, n_states)
     u = np.zeros(n_states)

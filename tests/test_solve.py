@@ -463,3 +463,19 @@ def test_the_gain_is_exact_to_machine_precision():
     # RVI stops at tol = 1e-10; the greedy policy's Poisson equation then gives rho*.
     assert optimal_gain(riverswim(6)) == pytest.approx(RIVERSWIM6_GAIN, abs=1e-14)
     assert optimal_gain(riverswim(6), tol=1e-6) == pytest.approx(RIVERSWIM6_GAIN, abs=1e-14)
+
+
+def test_solutions_are_kept_by_contents_and_bounded():
+    from actorrl import solve as solve_module
+    from actorrl.envs import from_arrays, riverswim
+
+    mdp = riverswim(6)
+    first = solve_module.solve(mdp)
+    assert solve_module.solve(riverswim(6)) is first  # equal contents: solved once
+    rewards = mdp.rewards.copy()
+    rewards[0, 0] += 0.5
+    other = solve_module.solve(from_arrays(mdp.transitions, rewards))
+    assert other.gain != first.gain  # other contents: solved anew
+    for k in range(solve_module.SOLVED_KEPT + 2):
+        solve_module.solve(mdp, tol=1e-10 / (k + 2))
+    assert len(solve_module._SOLVED) == solve_module.SOLVED_KEPT
