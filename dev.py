@@ -1,7 +1,7 @@
 """Set-up and everyday tasks, with nothing but Python 3.11+ installed.
 
     python3 dev.py run    # the main job: a paper scenario, a summary and figures in results/
-    python3 dev.py test   # ruff and the test suite
+    python3 dev.py test   # ruff, mypy and the test suite
     python3 dev.py bench  # the benchmarks
 
 The first call creates ``.venv`` and installs the project (editable) with the extras its
@@ -35,6 +35,7 @@ TASKS = {
     "run": [[str(BIN / "actorrl"), "run", "scenarios/paper-riverswim6.toml", "--out",
              "results/paper-riverswim6"]],
     "test": [[str(PYTHON), "-m", "ruff", "check", "actorrl", "tests", "benchmarks", "dev.py"],
+             [str(PYTHON), "-m", "mypy"],
              [str(PYTHON), "-m", "pytest"]],
     "bench": [[str(PYTHON), "benchmarks/bench_reference.py"]],
 }

@@ -17,18 +17,22 @@ from typing import TYPE_CHECKING, Annotated, Any, NoReturn
 import typer
 from typer.core import TyperGroup
 
-try:  # typer >= 0.22 vendors click
+if TYPE_CHECKING:
     from typer._click.exceptions import ClickException
-except ImportError:  # pragma: no cover - older typer uses click itself
-    from click.exceptions import ClickException
+else:
+    try:  # typer >= 0.22 vendors click
+        from typer._click.exceptions import ClickException
+    except ImportError:  # pragma: no cover - older typer uses click itself
+        from click.exceptions import ClickException
 
 if TYPE_CHECKING:
+    from collections.abc import Callable, Sequence
+
     from rich.console import Console
 
     from actorrl.config import RunConfig
     from actorrl.experiments import report as report_
     from actorrl.experiments import scenario as scenarios
-    from actorrl.experiments import sweep
     from actorrl.result import SimulationResult
 
 USAGE_ERROR = 2
@@ -38,13 +42,15 @@ class OneLineErrors(TyperGroup):
     """A command group whose parsing errors (a bad number, an unknown option, a missing
     argument) are one ``error: ...`` line on stderr instead of a usage panel."""
 
-    def main(self, args: Any = None, prog_name: str | None = None,
+    def main(self, args: Sequence[str] | None = None, prog_name: str | None = None,
              complete_var: str | None = None, standalone_mode: bool = True,
-             **extra: Any) -> Any:
+             windows_expand_args: bool = True, **extra: Any) -> Any:
         if not standalone_mode:
-            return super().main(args, prog_name, complete_var, standalone_mode, **extra)
+            return super().main(args, prog_name, complete_var, standalone_mode,
+                                windows_expand_args=windows_expand_args, **extra)
         try:
-            code = super().main(args, prog_name, complete_var, False, **extra)
+            code = super().main(args, prog_name, complete_var, False,
+                                windows_expand_args=windows_expand_args, **extra)
         except ClickException as exc:
             ctx = getattr(exc, "ctx", None)
             if type(exc).__name__ == "NoArgsIsHelpError" and ctx is not None:
@@ -345,12 +351,12 @@ def _execute(
     jobs: int,
     name: str,
     executor: str = "local",
-    on_done: sweep.OnDone | None = None,
+    on_done: Callable[[RunConfig, SimulationResult], object] | None = None,
     plugins: tuple[str, ...] = (),
 ) -> list[SimulationResult]:
     """Run everything on ``executor`` (each worker loading the learner ``plugins``) with a
     progress bar on stderr; ``on_done(config, result)`` as each run finishes (the bar
-    advances after it)."""
+    advances after it; what it returns is ignored)."""
     from rich.console import Console
     from rich.progress import (
         BarColumn,

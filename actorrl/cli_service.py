@@ -14,6 +14,7 @@ from actorrl.cli import app, fail, first_run_notice, need
 
 if TYPE_CHECKING:
     from actorrl.config import RunConfig
+    from actorrl.envs import TabularMDP
 
 TOKEN_ENV = "ACTORRL_TOKEN"
 
@@ -66,7 +67,7 @@ def serve(
     secret = given or secrets.token_urlsafe(24)
     try:
         # a served run is always on the actor runtime, whatever engine the file names
-        plan = plan_config(run.environment.build(),
+        plan = plan_config(_environment(run),
                            msgspec.structs.replace(run, engine="actors"))
         service = CoordinatorService(plan, secret, state, agent_timeout=agent_timeout)
     except ValueError as exc:
@@ -87,7 +88,7 @@ def serve(
             await service.close()
             await runner.cleanup()
             fail(f"cannot listen on {host}:{port}: {exc.strerror or exc}")
-        bound = site._server.sockets[0].getsockname()[1]
+        bound = runner.addresses[0][1]  # the port bound (the one asked for unless 0)
         typer.echo(f"serving {sweep.describe(run)} for {plan.agents} agents on "
                    f"http://{host}:{bound}", err=True)
         page = f"http://{host}:{bound}{live.PAGE}"
@@ -107,9 +108,9 @@ def serve(
             await service.close()
             await runner.cleanup()
             fail(f"the coordinator stopped: {service.error!r}")
-        if service.done.is_set():
+        res = service.result  # set once the run has finished without an error
+        if res is not None:
             await asyncio.sleep(0.5)  # let the agents read their last acknowledgements
-            res = service.result
             typer.echo(f"finished: {res.sync_rounds} sync rounds, per-agent regret "
                        f"{res.average_regret[-1]:.1f} at T = {res.horizon:g}")
         await service.close()
@@ -181,6 +182,13 @@ def _pick_run(path: Path, algorithm: str | None, agents: int | None,
     return chosen[0]
 
 
+def _environment(run: RunConfig) -> TabularMDP:
+    """The MDP of a scenario's run (every run of a sweep names its environment)."""
+    if run.environment is None:
+        raise ValueError(f"the run {run.name} names no environment")
+    return run.environment.build()
+
+
 @app.command("peer")
 def peer(
     scenario: Annotated[Path, typer.Option("--scenario", "-s", metavar="FILE",
@@ -229,7 +237,7 @@ def peer(
     central = msgspec.structs.replace(run, engine="actors", mode="central", topology=None,
                                       broadcast="flood", faults=None)
     try:
-        plan = plan_config(run.environment.build(), central)
+        plan = plan_config(_environment(run), central)
     except ValueError as exc:
         fail(str(exc))
     if not 0 <= peer_id < plan.agents:

@@ -3,7 +3,8 @@
 from __future__ import annotations
 
 import dataclasses
-from typing import TYPE_CHECKING
+from collections.abc import Sequence
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -15,7 +16,10 @@ from actorrl.result import SimulationResult
 from actorrl.solve import is_communicating, optimal_gain, require_communicating
 
 if TYPE_CHECKING:
+    from actorrl.durations import DurationModel
+    from actorrl.runtime.network import Faults
     from actorrl.runtime.plan import RunPlan
+    from actorrl.topology import Topology
 
 __all__ = ["ALGORITHMS", "plan_run", "run", "simulate"]
 
@@ -27,15 +31,15 @@ def simulate(
     horizon: float = 10_000,
     seed: int = 0,
     engine: str = "reference",
-    speeds: object = None,
+    speeds: Sequence[float] | np.ndarray | DurationModel | None = None,
     latency: float = 0.0,
     mode: str = "central",
-    topology: object = None,
+    topology: str | Sequence[Sequence[int]] | Topology | None = None,
     transport: str = "queue",
     period: int | None = None,
     trigger: str = "paper",
     broadcast: str = "flood",
-    faults: object = None,
+    faults: Faults | None = None,
     checkpoints: int = 200,
     max_evi_iterations: int = DEFAULT_MAX_ITER,
     learner: str = "paper",
@@ -68,10 +72,13 @@ def simulate(
     runs (a bad one raises :class:`~actorrl.errors.ConfigError`, a ``ValueError``, naming
     the option) and returned as the result's ``config``.
     """
+    # speeds and topology go in as given (a list, an array, a Topology): run() checks the
+    # configuration, which normalises them to RunConfig's tuples
+    raw: dict[str, Any] = {"speeds": speeds, "topology": topology}
     config = RunConfig(
         algorithm=algorithm, agents=agents, horizon=horizon, seed=seed, engine=engine,
-        speeds=speeds, latency=latency, mode=mode, topology=topology, transport=transport,
-        period=period, trigger=trigger, broadcast=broadcast, faults=faults,
+        latency=latency, mode=mode, transport=transport, period=period, trigger=trigger,
+        broadcast=broadcast, faults=faults, **raw,
         checkpoints=checkpoints, max_evi_iterations=max_evi_iterations, learner=learner,
         learner_params=learner_params or {},
     )
@@ -129,7 +136,8 @@ SHOWN = 8
 
 def _refuse_non_communicating(mdp: TabularMDP) -> None:
     """Raise ValueError naming the states that break communication, and the fix."""
-    adj = (mdp.transitions > 0).any(axis=1)
+    adj = np.any(mdp.transitions > 0, axis=1)
+    assert mdp.initial is not None  # a TabularMDP always has its start law
     start = mdp.initial > 0
     reached = _closure(adj, start)
     if not reached.all():

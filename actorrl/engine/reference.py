@@ -205,7 +205,10 @@ def simulate_reference(
     triggers = np.zeros(agents, dtype=np.int64)
     messages = np.zeros(len(MESSAGE_KINDS), dtype=np.int64)
     position = np.array([1, 0, 0, 0, 0], dtype=np.int64)
-    policies, times, samples, iterations = [], [], [], []
+    policies: list[np.ndarray] = []
+    times: list[float] = []
+    samples: list[int] = []
+    iterations: list[int] = []
     stored = policy_dtype(a)
 
     def sync(time: int, total: int) -> np.ndarray:

@@ -196,7 +196,7 @@ def cut_back(
     Returns how many buffered steps were kept; the position becomes the cut's.
     """
     buffered = ints[BUFFERED]
-    keep = np.searchsorted(times_buffer[:buffered], until, side="right")
+    keep = int(np.searchsorted(times_buffer[:buffered], until, side="right"))
     if keep < buffered:
         agent = ints[AGENT]
         seed = ints[SEED]

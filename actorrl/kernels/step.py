@@ -58,7 +58,7 @@ SHORT_ROW = 16
 @nb.njit(cache=True, inline="always")
 def sample(cdf_row: np.ndarray, u: float) -> int:
     """Index of the first cumulative entry above ``u``."""
-    return np.searchsorted(cdf_row, u, side="right")
+    return int(np.searchsorted(cdf_row, u, side="right"))
 
 
 @nb.njit(cache=True, inline="always")
