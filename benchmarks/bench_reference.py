@@ -3,8 +3,9 @@
     python benchmarks/bench_reference.py [--repeat 3]
 
 Prints agent-steps/s of the compiled lock-step engine on RiverSwim-6 (T = 1e5,
-M in {1, 4, 16}) for dist-UCRL and mod-UCRL2, and the time of one EVI iteration for
-S in {6, 20, 100, 500} (A = 6), each the best of ``--repeat`` runs after a warm-up.
+M in {1, 4, 16}) for dist-UCRL and mod-UCRL2 (and UCRL2, M = 1), and the time of one
+EVI iteration for S in {6, 20, 100, 500} (A = 6), each the best of ``--repeat`` runs
+after a warm-up.
 """
 
 from __future__ import annotations
@@ -23,15 +24,15 @@ from actorrl.learn.evi import extended_value_iteration
 def engine_rows(repeat: int, horizon: int) -> list[tuple[str, int, float, float, int]]:
     mdp = riverswim(6)
     rows = []
-    for algorithm in ("dist-ucrl", "mod-ucrl2"):
-        for agents in (1, 4, 16):
-            def run(algorithm=algorithm, agents=agents):
-                return actorrl.simulate(
-                    mdp, algorithm=algorithm, agents=agents, horizon=horizon, seed=0
-                )
-            seconds = best_time(run, repeat)[0]
-            rows.append((algorithm, agents, seconds, agents * horizon / seconds,
-                         run().sync_rounds))
+    runs = [("ucrl2", 1)] + [(algorithm, agents) for algorithm in ("dist-ucrl", "mod-ucrl2")
+                             for agents in (1, 4, 16)]
+    for algorithm, agents in runs:
+        def run(algorithm=algorithm, agents=agents):
+            return actorrl.simulate(mdp, algorithm=algorithm, agents=agents, horizon=horizon,
+                                    seed=0)
+        seconds = best_time(run, repeat)[0]
+        rows.append((algorithm, agents, seconds, agents * horizon / seconds,
+                     run().sync_rounds))
     return rows
 
 

@@ -161,9 +161,11 @@ class Coordinator(PooledSamples):
         return end
 
     async def _pause(self, stops: dict[int, float], agents: list[int]) -> None:
-        for stop in sorted({stops[i] for i in agents}):  # one broadcast per distinct stop
-            receivers = [i for i in agents if stops[i] == stop]
-            await self.transport.broadcast(receivers,
+        receivers: dict[float, list[int]] = {}  # one broadcast per distinct stop, in O(M)
+        for i in agents:
+            receivers.setdefault(stops[i], []).append(i)
+        for stop in sorted(receivers):
+            await self.transport.broadcast(receivers[stop],
                                            msg.Pause(self.epoch, self.grid.time(stop)))
 
     async def _resume(self, state: dict) -> tuple[float, float]:
