@@ -20,7 +20,8 @@ blocks (``scenarios/...``, ``tests/...``, ...) must exist. A shell block precede
 ``<!-- docs-test: run -->`` is cheap enough to run: each of its ``actorrl`` commands
 runs through typer's CliRunner, its ``/tmp/...`` paths moved into a fresh directory, and
 must exit with status 0 and print the lines of the page's next ``text`` block (progress
-bars aside).
+bars aside). Such a block also runs, in the page's directory and order, before the Python
+blocks below it, which may read what it wrote.
 
 A Python block that needs a running server, another process or minutes of work is
 skipped with its reason, written in the page right before it as
@@ -191,7 +192,32 @@ RUN_CASES = [
     if block.lang in SHELLS and marker(block.before, RUN)
 ]
 NAMESPACES: dict[Path, tuple[dict, int, Path]] = {}
-"""Each page's namespace, the number of its examples run in it so far and its ``/tmp``."""
+"""Each page's namespace, the line of the last block run in it so far and its ``/tmp``."""
+
+
+def page_steps(page: Path) -> list[tuple[int, Example | Block]]:
+    """A page's Python examples and cheap (``run``) shell blocks, in page order: what a
+    reader runs, so a Python block may read what a shell block above it wrote."""
+    steps: list[tuple[int, Example | Block]] = [(e.line, e) for e in examples(page)]
+    steps += [(b.line, b) for b in blocks(page) if b.lang in SHELLS and marker(b.before, RUN)]
+    return sorted(steps, key=lambda step: step[0])
+
+
+def run_shell(page: Path, block: Block, tmp: Path) -> str:
+    """Run a shell block's ``actorrl`` commands through typer's CliRunner from the
+    repository root, their ``/tmp/`` paths in ``tmp``; what they printed, ``tmp`` shown
+    as ``/tmp`` again."""
+    runner = CliRunner(env={"COLUMNS": "200"})
+    output = []
+    with contextlib.chdir(ROOT):
+        for line in command_lines(block.text):
+            argv = actorrl_command(line)
+            assert argv is not None, f"{page.name}:{block.line}: only actorrl commands run: {line}"
+            args = [re.sub(r"^/tmp/", f"{tmp}/", word) for word in argv[1:]]
+            result = runner.invoke(app, args)
+            assert result.exit_code == 0, (line, result.output, result.exception)
+            output.append(result.output.replace(f"{tmp}/", "/tmp/"))
+    return "".join(output)
 
 
 def run_python(page: Path, code: str, line: int, namespace: dict, tmp: Path) -> str:
@@ -252,10 +278,13 @@ def test_a_python_block_runs_and_prints_what_the_page_shows(page, n, example,
     if page not in NAMESPACES:
         NAMESPACES[page] = ({"__name__": "__main__"}, 0, tmp_path_factory.mktemp(page.stem))
     namespace, done, tmp = NAMESPACES[page]
-    for earlier in examples(page)[done:n]:  # the page's blocks before this one, in order
-        if not earlier.skip:
-            run_python(page, earlier.code, earlier.line, namespace, tmp)
-    NAMESPACES[page] = (namespace, n + 1, tmp)
+    for line, earlier in page_steps(page):  # the page's blocks before this one, in order
+        if done < line < example.line:
+            if isinstance(earlier, Block):
+                run_shell(page, earlier, tmp)
+            elif not earlier.skip:
+                run_python(page, earlier.code, earlier.line, namespace, tmp)
+    NAMESPACES[page] = (namespace, example.line, tmp)
     got = run_python(page, example.code, example.line, namespace, tmp)
     if example.expected is not None:
         assert matches(example.expected, got), (
@@ -329,18 +358,9 @@ def test_every_subcommand_has_help(name):
 
 @pytest.mark.parametrize(("page", "block", "following"), RUN_CASES)
 def test_a_cheap_shell_block_runs_and_prints_what_the_page_shows(page, block, following,
-                                                                 tmp_path, monkeypatch):
-    monkeypatch.chdir(ROOT)
-    runner = CliRunner(env={"COLUMNS": "200"})
-    output = []
-    for line in command_lines(block.text):
-        argv = actorrl_command(line)
-        assert argv is not None, f"{page.name}:{block.line}: only actorrl commands run: {line}"
-        args = [re.sub(r"^/tmp/", f"{tmp_path}/", word) for word in argv[1:]]
-        result = runner.invoke(app, args)
-        assert result.exit_code == 0, (line, result.output, result.exception)
-        output.append(result.output.replace(f"{tmp_path}/", "/tmp/"))
+                                                                 tmp_path):
+    got_all = run_shell(page, block, tmp_path)
     if following is not None and following.lang == "text" and not following.before.strip():
         want = "\n".join(line for line in following.text.split("\n") if "━━" not in line)
-        got = "\n".join(line for line in "".join(output).split("\n") if "━━" not in line)
+        got = "\n".join(line for line in got_all.split("\n") if "━━" not in line)
         assert matches(want, got), f"{page.name}:{block.line} prints\n{got}\nnot\n{want}"
