@@ -22,6 +22,18 @@ from actorrl.runtime.coordinator import Coordinator, SyncLog
 from actorrl.runtime.transport.base import Accounting, Transport
 
 
+def nested_laws(transitions: np.ndarray) -> list[list[list[float]]]:
+    """``transitions.tolist()`` (equal to it) with every zero the same ``0.0`` object: a
+    sparse MDP's laws cost a pointer per zero, not a float object (Taxi: 8 MB, not 30)."""
+    n_states, n_actions, _ = transitions.shape
+    laws = [[[0.0] * n_states for _ in range(n_actions)] for _ in range(n_states)]
+    s, a, s_next = np.nonzero(transitions)
+    for i, j, k, value in zip(s.tolist(), a.tolist(), s_next.tolist(),
+                              transitions[s, a, s_next].tolist(), strict=True):
+        laws[i][j][k] = value
+    return laws
+
+
 class RunPlan(msgspec.Struct, frozen=True, kw_only=True):
     """One run of dist-UCRL, mod-UCRL2, UCRL2 or the periodic baseline on the runtime."""
 
@@ -52,7 +64,7 @@ class RunPlan(msgspec.Struct, frozen=True, kw_only=True):
         (:class:`~actorrl.runtime.clock.GridOverflow`)."""
         plan = cls(
             algorithm=config.algorithm, agents=config.agents, horizon=config.horizon,
-            seed=config.seed, transitions=mdp.transitions.tolist(),
+            seed=config.seed, transitions=nested_laws(mdp.transitions),
             rewards=mdp.rewards.tolist(), initial=mdp.initial.tolist(),
             deterministic_rewards=mdp.deterministic_rewards, gain=float(gain),
             duration_kind=config.durations.kind_code,
