@@ -40,7 +40,8 @@ def evi_rows(repeat: int, n_actions: int = 6, iterations: int = 50) -> list[tupl
     rng = np.random.default_rng(0)
     rows = []
     for n_states in (6, 20, 100, 500):
-        counts = rng.integers(0, 5, size=(n_states, n_actions, n_states))
+        # dense rows with many samples: every ball narrower than the simplex (the worst case)
+        counts = 1000 * rng.integers(0, 5, size=(n_states, n_actions, n_states))
         rewards = rng.uniform(size=(n_states, n_actions)) * counts.sum(axis=2)
         p_hat, r_tilde, d, _ = confidence_bounds(counts, rewards, 4, float(counts.sum()))
 
