@@ -33,6 +33,7 @@ import hashlib
 from collections import OrderedDict
 from typing import TYPE_CHECKING, NamedTuple
 
+import numba as nb
 import numpy as np
 
 from actorrl.blas import single_threaded
@@ -281,8 +282,11 @@ def hitting_times(mdp: TabularMDP, target: int, *, max_iter: int | None = None) 
     """``T[s] = min_pi E[steps to reach target from s]`` (``T[target] = 0``, inf if never).
 
     Policy iteration on the stochastic shortest path with exact linear solves, started
-    from a proper policy (each state takes an action that can move it one step closer to
-    the target in the support graph); deterministic stationary policies are optimal.
+    from the greedy policy of a few sweeps of value iteration over the laws' non-zeros
+    when that policy is proper (exact for a deterministic MDP: policy iteration then only
+    confirms it), else from a proper policy (each state takes an action that can move it
+    one step closer to the target in the support graph); deterministic stationary
+    policies are optimal.
     """
     p, _ = _arrays(mdp)
     n_states, n_actions = p.shape[:2]
@@ -298,15 +302,21 @@ def hitting_times(mdp: TabularMDP, target: int, *, max_iter: int | None = None) 
     closer = dist[None, None, :] == (dist[live] - 1)[:, None, None]
     progress = (support[live] & closer).any(axis=2) & allowed[live]
     policy = np.argmax(progress, axis=1)
-    sub = p[np.ix_(live, np.arange(n_actions), live)]  # (L, A, L), the target dropped
+    warm = _value_iteration_policy(p, target, allowed, live, n_states)
+    if warm is not None:
+        policy = warm
+    laws = p.reshape(n_states * n_actions, n_states)  # no copy of the (S, A, S) laws
     forbidden = ~allowed[live]  # actions that may leave the region cost infinity
     eye = np.eye(live.size)
     ones = np.ones(live.size)
     rows = np.arange(live.size)
+    full = np.zeros(n_states)  # the policy's times; 0 at the target and (unused) outside
     cap = max_iter if max_iter is not None else 10 * n_states * n_actions + 100
     for _ in range(cap):
-        t = np.linalg.solve(eye - sub[rows, policy], ones)
-        q = 1.0 + sub @ t  # (L, A)
+        chosen = p[live, policy]  # (L, S): the policy's laws
+        t = np.linalg.solve(eye - chosen[:, live], ones)
+        full[live] = t
+        q = 1.0 + (laws @ full).reshape(n_states, n_actions)[live]  # (L, A)
         q[forbidden] = np.inf
         best = q.min(axis=1)
         improve = q[rows, policy] - best > 1e-12 * np.maximum(1.0, best)
@@ -320,13 +330,81 @@ def hitting_times(mdp: TabularMDP, target: int, *, max_iter: int | None = None) 
     )
 
 
+def _value_iteration_policy(p: np.ndarray, target: int, allowed: np.ndarray,
+                            live: np.ndarray, n_states: int) -> np.ndarray | None:
+    """The greedy policy (over ``live``, allowed actions only) of value iteration on the
+    expected steps to ``target``, run over the laws' non-zeros for at most ``2 S`` sweeps;
+    None unless that policy is proper (reaches the target from every live state)."""
+    s, a, s_next = np.nonzero(p)
+    n_actions = p.shape[1]
+    offsets = np.zeros(n_states * n_actions + 1, dtype=np.int64)
+    np.add.at(offsets, s * n_actions + a + 1, 1)
+    offsets = np.cumsum(offsets)
+    policy = _ssp_sweeps(offsets, s_next.astype(np.int64), p[s, a, s_next], allowed,
+                         target, 2 * n_states)
+    chosen = policy[live]
+    moves = (a == policy[s]) & (s != target)  # the policy's moves, reversed below
+    graph = np.zeros((n_states, n_states), dtype=bool)
+    graph[s_next[moves], s[moves]] = True
+    reached = _reachable(graph, target)  # the states the policy takes to the target, w.p. 1
+    # (a finite chain reaches its absorbing target almost surely from every state that
+    # reaches it with positive probability)
+    return chosen if reached[live].all() else None
+
+
+STABLE_SWEEPS = 16
+"""Value iteration stops once its greedy policy has not changed for this many sweeps
+(policy iteration then confirms or improves it)."""
+
+
+@nb.njit(cache=True)
+def _ssp_sweeps(offsets, next_states, probabilities, allowed, target, sweeps):
+    """Jacobi value iteration ``T(s) = 1 + min_a sum_j p_j T(s_j)`` from ``T = 0``
+    (``T(target) = 0``) over allowed actions, until no value moves by more than 1e-9 of
+    its size, the greedy policy (ties to the lowest action) has not changed for
+    ``STABLE_SWEEPS`` sweeps, or ``sweeps``; that policy."""
+    n_states, n_actions = allowed.shape
+    times = np.zeros(n_states)
+    new = np.zeros(n_states)
+    policy = np.zeros(n_states, dtype=np.int64)
+    stable = 0
+    for _ in range(sweeps):
+        moved = False
+        switched = False
+        for s in range(n_states):
+            if s == target:
+                continue
+            best = np.inf
+            choice = 0
+            for a in range(n_actions):
+                if not allowed[s, a]:
+                    continue
+                i = s * n_actions + a
+                q = 1.0
+                for j in range(offsets[i], offsets[i + 1]):
+                    q += probabilities[j] * times[next_states[j]]
+                if q < best:
+                    best = q
+                    choice = a
+            switched |= choice != policy[s]
+            policy[s] = choice
+            new[s] = best
+            moved |= abs(best - times[s]) > 1e-9 * best
+        times, new = new, times
+        stable = 0 if switched else stable + 1
+        if not moved or stable >= STABLE_SWEEPS:
+            break
+    return policy
+
+
 @single_threaded
 def diameter(mdp: TabularMDP) -> float:
     """``D = max_{s != s'} min_pi E[time to reach s' from s]``; inf if not communicating.
 
     Exact up to floating-point rounding (one stochastic shortest path per target).
-    A single-state MDP has diameter 0. Cost: per target a few dense linear solves of
-    size S - milliseconds for the paper's MDPs, about 20 s for S = 400 (Taxi).
+    A single-state MDP has diameter 0. Cost: per target a sparse value iteration and
+    one or a few dense linear solves of size S - milliseconds for the paper's MDPs,
+    about 2 s for S = 400 (Taxi).
     """
     p, _ = _arrays(mdp)
     if not is_communicating(mdp):

@@ -479,3 +479,29 @@ def test_solutions_are_kept_by_contents_and_bounded():
     for k in range(solve_module.SOLVED_KEPT + 2):
         solve_module.solve(mdp, tol=1e-10 / (k + 2))
     assert len(solve_module._SOLVED) == solve_module.SOLVED_KEPT
+
+
+@pytest.mark.parametrize("warm", ["kept", "improper", "suboptimal"])
+def test_hitting_times_do_not_depend_on_the_value_iteration_warm_start(monkeypatch, warm):
+    """Policy iteration ends at the optimum whatever value iteration hands it: its own
+    policy, an improper one (all self-loops: refused, the proper start is used) or a
+    proper but slow one (improved)."""
+    from actorrl import solve as solve_module
+
+    p = np.zeros((4, 2, 4))  # a chain 0-1-2-3: a0 stays put, a1 moves on w.p. 1/2
+    for s in range(4):
+        p[s, 0, s] = 1.0
+        p[s, 1, (s + 1) % 4] = p[s, 1, s] = 0.5
+    p[1, 0, 1], p[1, 0, 2] = 0.9, 0.1  # at s1, a0 moves on w.p. 0.1 only: slow, proper
+    mdp = from_arrays(p, np.zeros((4, 2)))
+    want = lp_hitting_times(mdp, 3)
+    original = solve_module._ssp_sweeps
+    forced = {"improper": np.zeros(4, dtype=np.int64),
+              "suboptimal": np.array([1, 0, 1, 1])}
+
+    def sweeps(*args):
+        policy = original(*args)
+        return forced.get(warm, policy)
+
+    monkeypatch.setattr(solve_module, "_ssp_sweeps", sweeps)
+    np.testing.assert_allclose(hitting_times(mdp, 3), want, rtol=1e-12)
