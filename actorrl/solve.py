@@ -404,7 +404,7 @@ def diameter(mdp: TabularMDP) -> float:
     Exact up to floating-point rounding (one stochastic shortest path per target).
     A single-state MDP has diameter 0. Cost: per target a sparse value iteration and
     one or a few dense linear solves of size S - milliseconds for the paper's MDPs,
-    about 2 s for S = 400 (Taxi).
+    about 3 s for S = 400 (Taxi).
     """
     p, _ = _arrays(mdp)
     if not is_communicating(mdp):
