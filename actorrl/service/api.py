@@ -16,6 +16,9 @@ from actorrl.service.bounds import StepBound
 from actorrl.service.grants import Grants
 
 VERSION = "v1"
+MAX_LINE = 8190
+"""The longest request line and header the server reads (aiohttp's parser refuses longer,
+in plain text)."""
 
 
 class JoinRequest(msgspec.Struct, forbid_unknown_fields=True):
@@ -371,6 +374,11 @@ def openapi(plan: RunPlan | None = None, max_poll: float = 60.0) -> dict:
         (413, "body too large"), (422, "does not match this document's schema"),
         (429, "too many concurrent long polls or WebSockets of the agent, or join "
               "attempts")]}
+    # aiohttp's HTTP parser answers a request it cannot read (a request line or a header
+    # over MAX_LINE bytes, broken HTTP) itself, in plain text, before any route sees it.
+    errors["400"]["description"] += ("; in plain text: a request the HTTP parser cannot "
+                                     f"read (request line or a header over {MAX_LINE} bytes)")
+    errors["400"]["content"]["text/plain"] = {"schema": {"type": "string"}}
     agent_param = {"name": "agent", "in": "query", "required": True, "schema": agent_schema}
     key_header = {"name": "X-Agent-Key", "in": "header", "required": True,
                   "description": "the key the agent's join returned (reconnecting joins "

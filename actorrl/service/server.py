@@ -132,7 +132,8 @@ class CoordinatorService:
     # -- the app ---------------------------------------------------------------------------
     def app(self) -> web.Application:
         self._setup_checks()
-        app = web.Application(client_max_size=MAX_BODY,
+        limits = {"max_line_size": api.MAX_LINE, "max_field_size": api.MAX_LINE}
+        app = web.Application(client_max_size=MAX_BODY, handler_args=limits,
                               middlewares=[self._errors, self._authenticate, self._admit])
         app.add_routes([
             web.post("/v1/join", self.join),

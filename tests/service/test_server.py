@@ -14,6 +14,7 @@ from service_support import AUTH, TOKEN, as_agent, small_plan
 
 from actorrl.runtime.simulation import simulate_actors
 from actorrl.service.remote import run_agent
+from actorrl.service import api
 from actorrl.service.server import CoordinatorService
 
 
@@ -268,6 +269,24 @@ async def test_a_malformed_header_line_never_logs_the_token(caplog):
         await asyncio.sleep(0.05)
         assert TOKEN not in caplog.text
         assert "malformed HTTP request" in caplog.text
+    finally:
+        await client.close()
+
+
+async def test_a_request_line_over_the_limit_gets_the_documented_plain_400():
+    service, client = await serve(small_plan())
+    try:
+        document = await (await client.get("/v1/openapi.json", headers=AUTH)).json()
+        answer = document["paths"]["/v1/events"]["get"]["responses"]["400"]
+        assert set(answer["content"]) == {"application/json", "text/plain"}
+        before = snapshot(service)
+        for extra in (api.MAX_LINE // 2, api.MAX_LINE):  # under the limit: the route answers
+            response = await client.get("/v1/events?agent=0" + "&agent=1" * (extra // 8),
+                                        headers=AUTH)
+            assert response.status in (400, 409, 422)
+            kind = response.content_type
+            assert kind == ("application/json" if extra < api.MAX_LINE else "text/plain")
+        assert snapshot(service) == before
     finally:
         await client.close()
 
