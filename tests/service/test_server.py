@@ -13,8 +13,8 @@ from aiohttp.test_utils import TestClient, TestServer
 from service_support import AUTH, TOKEN, as_agent, small_plan
 
 from actorrl.runtime.simulation import simulate_actors
-from actorrl.service.remote import run_agent
 from actorrl.service import api
+from actorrl.service.remote import run_agent
 from actorrl.service.server import CoordinatorService
 
 
