@@ -60,16 +60,6 @@ def mean_ci(values: Iterable[float]) -> tuple[float, float | None]:
     return float(x.mean()), half
 
 
-def mean_ci_curve(curves: np.ndarray) -> tuple[np.ndarray, np.ndarray | None]:
-    """Pointwise mean and 95% CI half-width of ``curves`` of shape ``(n, C)``."""
-    curves = np.asarray(curves, dtype=float)
-    n = curves.shape[0]
-    if n == 1:
-        return curves[0], None
-    half = t_quantile_975(n - 1) * curves.std(axis=0, ddof=1) / math.sqrt(n)
-    return curves.mean(axis=0), half
-
-
 GroupKey = str
 """A configuration: the canonical JSON of a run's configuration without its seed."""
 

@@ -15,7 +15,6 @@ from actorrl.experiments.summary import (
     config_label,
     config_of,
     mean_ci,
-    mean_ci_curve,
     render_table,
     run_record,
     speeds_label,
@@ -59,17 +58,6 @@ def test_t_quantile_decreases_to_normal() -> None:
     assert values[-1] > 1.959963984540054 > values[-1] - 0.02
     with pytest.raises(ValueError):
         t_quantile_975(0)
-
-
-def test_mean_ci_curve_is_pointwise() -> None:
-    curves = np.array([[1.0, 10.0], [2.0, 14.0], [3.0, 10.0], [4.0, 14.0]])
-    mean, half = mean_ci_curve(curves)
-    assert mean.tolist() == [2.5, 12.0]
-    assert half is not None
-    assert half[0] == pytest.approx(mean_ci([1, 2, 3, 4])[1])
-    assert half[1] == pytest.approx(mean_ci([10, 14, 10, 14])[1])
-    single, none = mean_ci_curve(curves[:1])
-    assert single.tolist() == [1.0, 10.0] and none is None
 
 
 def fake_result(algorithm: str, agents: int, seed: int, final: float) -> SimulationResult:
