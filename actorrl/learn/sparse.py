@@ -116,20 +116,12 @@ def sparse_confidence_bounds(
     t = max(1.0, total / agents)
     log_r = math.log(2.0 * agents * n_states * n_actions * t)
     log_p = math.log(2.0 * agents * n_actions * t)
-    p_nz = np.empty(counts.shape[0])
-    r_tilde = np.empty((n_states, n_actions))
+    p_nz, r_tilde, n = sparse_empirical_model(indptr, counts, reward_sums)
     d = np.empty((n_states, n_actions))
     for s in range(n_states):
         for a in range(n_actions):
-            i = s * n_actions + a
-            visits = 0
-            for j in range(indptr[i], indptr[i + 1]):
-                visits += counts[j]
-            n = max(1, visits)
-            for j in range(indptr[i], indptr[i + 1]):
-                p_nz[j] = counts[j] / n
-            r_tilde[s, a] = reward_sums[s, a] / n + math.sqrt(7.0 * log_r / (2.0 * n))
-            d[s, a] = math.sqrt(14.0 * n_states * log_p / n)
+            r_tilde[s, a] += math.sqrt(7.0 * log_r / (2.0 * n[s, a]))
+            d[s, a] = math.sqrt(14.0 * n_states * log_p / n[s, a])
     return p_nz, r_tilde, d, 1.0 / math.sqrt(agents * t)
 
 
