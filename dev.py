@@ -36,7 +36,8 @@ TASKS = {
              "results/paper-riverswim6"]],
     "test": [[str(PYTHON), "-m", "ruff", "check", "actorrl", "tests", "benchmarks", "dev.py"],
              [str(PYTHON), "-m", "mypy"],
-             [str(PYTHON), "-m", "pytest"]],
+             # one worker per core, at most four (the suite takes ~9 min on two, 13 on one)
+             [str(PYTHON), "-m", "pytest", "-n", "auto", "--maxprocesses", "4"]],
     "bench": [[str(PYTHON), "benchmarks/bench_reference.py"]],
 }
 
