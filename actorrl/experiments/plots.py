@@ -15,7 +15,8 @@ Lines are labelled by the algorithm, ``M`` and every other setting that varies a
 results plotted (network, latency, speeds, trigger, engine, T), so that two configurations
 never share a label. A colour stands for one configuration of the settings besides the
 algorithm and learner; the configuration's name (algorithm, or label such as a learner's)
-is the line style. Configurations whose curves are equal for
+is the line style, except that names other than algorithms at several M get a regret
+panel per M and a colour each. Configurations whose curves are equal for
 every seed are drawn once, under one label that names them all (``M=1: dist-ucrl =
 mod-ucrl2``).
 """
@@ -26,6 +27,7 @@ import dataclasses
 import textwrap
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from functools import partial
 from pathlib import Path
 from typing import Any
 
@@ -71,7 +73,8 @@ Curve = Callable[[SimulationResult], np.ndarray]
 
 FIGURES: dict[str, str] = {
     "regret": "Per-agent regret vs t, mean over seeds with its 95% bootstrap interval "
-              "shaded (the paper's Figure 1)",
+              "shaded (the paper's Figure 1); learners or labels at several M: a panel "
+              "per M",
     "rounds": "Sync rounds of dist-UCRL vs t, mean over seeds with its 95% bootstrap "
               "interval shaded, and Theorem 2's bound (Figure 2)",
     "messages_bytes": "Messages and bytes per sync round by network and M, mean over seeds "
@@ -102,19 +105,39 @@ def regret_figure(
     One line per configuration (identical ones merged): the mean over seeds with its 95%
     bootstrap interval shaded. ``pseudo=True`` plots the expected-reward (pseudo) regret.
     ``title`` is a context line under the heading (e.g. the scenario and environment).
+    A comparison of configurations named other than by their algorithm (learners, labels)
+    at several fleet sizes gets one panel per M, each on its own scale, a colour per name.
     """
-    fig, ax = _new_figure()
     curve: Curve = (lambda r: r.average_pseudo_regret) if pseudo else (lambda r: r.average_regret)
-    lines = _lines(results, curve)
-    _draw_lines(ax, lines, results)
     quantity = "pseudo-regret" if pseudo else "regret Δ(t)/M"
-    ax.set_xlabel("time t")
-    ax.set_ylabel(f"per-agent {quantity}")
-    _readable(ax, "x")
-    _readable(ax, "y")
-    ax.grid(True, alpha=0.3)
-    _heading(fig, f"Per-agent {quantity} against t", title, _over_seeds(results, "shaded"))
-    _legend(fig, ax, merged=any(len(line.members) > 1 for line in lines))
+    sizes = sorted({r.agents for r in results})
+    names = {config_of(r).name for r in results}
+    by_size = len(sizes) > 1 and not all(name in LINESTYLES for name in names)
+    if by_size:
+        fig, axes = _new_row(len(sizes))
+        parts = [[r for r in results if r.agents == m] for m in sizes]
+    else:
+        fig, one = _new_figure()
+        axes, parts = [one], [list(results)]
+    merged = False
+    for ax, part, m in zip(axes, parts, sizes if by_size else [None], strict=True):
+        lines = _lines(part, curve)
+        merged |= any(len(line.members) > 1 for line in lines)
+        if by_size:
+            _draw_lines(ax, lines, results, always=("algorithm",), by_name=True)
+            ax.set_title(f"M={m}", fontsize="medium")
+        else:
+            _draw_lines(ax, lines, results)
+        ax.set_xlabel("time t")
+        _readable(ax, "x")
+        _readable(ax, "y")
+        ax.grid(True, alpha=0.3)
+    axes[0].set_ylabel(f"per-agent {quantity}")
+    detail = _over_seeds(results, "shaded")
+    if by_size:
+        detail += "; one panel per M, each on its own scale"
+    _heading(fig, f"Per-agent {quantity} against t", title, detail)
+    _legend(fig, axes[-1], merged=merged, panels=axes if by_size else None)
     return fig
 
 
@@ -395,10 +418,12 @@ def _draw_lines(
     results: Sequence[SimulationResult],
     *,
     always: Sequence[str] = ("algorithm", "M"),
+    by_name: bool = False,
 ) -> list[str]:
-    """Draw each line with its shaded interval; return their colours."""
-    styles = _styles(results, always=always)
-    shown = varying_fields(results)
+    """Draw each line with its shaded interval; return their colours (styles as
+    :func:`_styles` gives them for all of ``results``)."""
+    styles = _styles(results, always=always, by_name=by_name)
+    shown = [f for f in varying_fields(results) if not (by_name and f == "M")]
     colours = []
     for line in lines:
         first = line.members[0]
@@ -433,35 +458,49 @@ def _merged_label(
 
 
 def _styles(
-    results: Sequence[SimulationResult], *, always: Sequence[str] = ("algorithm", "M")
+    results: Sequence[SimulationResult], *, always: Sequence[str] = ("algorithm", "M"),
+    by_name: bool = False,
 ) -> dict[str, tuple[str, Any, Any]]:
     """(label, colour, line style) of each configuration: one colour per configuration of
     the settings other than the algorithm and learner, one line style per configuration
     name (the algorithm's own, :data:`LINESTYLES`, when every name is an algorithm; else
-    :data:`DASHES` in order of appearance)."""
+    :data:`DASHES` in order of appearance). ``by_name`` swaps the two (panels per M):
+    a colour per name, a line style per configuration of the other settings but M."""
     shown = varying_fields(results)
     groups = group_results(results)
-    colour_keys = list(dict.fromkeys(_colour_key(group[0]) for group in groups.values()))
-    palette = _palette(len(colour_keys))
     names = list(dict.fromkeys(config_of(group[0]).name for group in groups.values()))
-    if all(name in LINESTYLES for name in names):
+    colour_of: Callable[[SimulationResult], str] = _colour_key
+    dash_of: Callable[[SimulationResult], str] = _name
+    if by_name:
+        colour_of, dash_of = _name, partial(_colour_key, any_size=True)
+    colour_keys = list(dict.fromkeys(colour_of(group[0]) for group in groups.values()))
+    dash_keys = list(dict.fromkeys(dash_of(group[0]) for group in groups.values()))
+    palette = _palette(len(colour_keys))
+    if not by_name and all(name in LINESTYLES for name in names):
         dashes: dict[str, Any] = {name: LINESTYLES[name] for name in names}
     else:
-        dashes = {name: DASHES[i % len(DASHES)] for i, name in enumerate(names)}
+        dashes = {key: DASHES[i % len(DASHES)] for i, key in enumerate(dash_keys)}
     styles = {}
     for key, group in groups.items():
         first = group[0]
         label = config_label(first, shown, always=always)
-        colour = palette[colour_keys.index(_colour_key(first))]
-        styles[key] = (label, colour, dashes[config_of(first).name])
+        colour = palette[colour_keys.index(colour_of(first))]
+        styles[key] = (label, colour, dashes[dash_of(first)])
     return styles
 
 
-def _colour_key(result: SimulationResult) -> str:
-    """A configuration apart from its algorithm, learner and label: the settings a colour
-    stands for."""
+def _colour_key(result: SimulationResult, *, any_size: bool = False) -> str:
+    """A configuration apart from its algorithm, learner and label (and its M with
+    ``any_size``): the settings a colour stands for."""
     config = msgspec.structs.replace(config_of(result), learner="paper", learner_params={})
+    if any_size:
+        config = msgspec.structs.replace(config, agents=1)
     return colour_key(dataclasses.replace(result, config=config))
+
+
+def _name(result: SimulationResult) -> str:
+    """The configuration's name: its label, or its algorithm and learner."""
+    return config_of(result).name
 
 
 def _palette(n: int) -> list[Any]:
@@ -536,6 +575,13 @@ def _new_panels(*, sharey: bool = False) -> tuple[Figure, list[Axes]]:
     return fig, list(fig.subplots(1, 2, sharey=sharey, squeeze=False)[0])
 
 
+def _new_row(n: int) -> tuple[Figure, list[Axes]]:
+    """A figure with ``n`` axes side by side, each on its own y scale."""
+    fig = Figure(figsize=(3.6 * n + 2.4, 4.6), layout="constrained")
+    FigureCanvasAgg(fig)
+    return fig, list(fig.subplots(1, n, sharex=True, squeeze=False)[0])
+
+
 def _heading(fig: Figure, what: str, context: str | None, detail: str) -> None:
     """The figure's heading: what it shows, then the context and how it is aggregated
     (on one line if they fit, else on two)."""
@@ -547,10 +593,17 @@ def _heading(fig: Figure, what: str, context: str | None, detail: str) -> None:
     fig.suptitle("\n".join(lines), fontsize="medium")
 
 
-def _legend(fig: Figure, ax: Axes, *, merged: bool = False, below: bool = False) -> None:
-    """The legend of ``ax``'s labelled artists, outside the axes so that it never hides
-    data: to the right of ``ax``, or ``below`` the figure's axes in columns."""
-    handles, labels = ax.get_legend_handles_labels()
+def _legend(fig: Figure, ax: Axes, *, merged: bool = False, below: bool = False,
+            panels: Sequence[Axes] | None = None) -> None:
+    """The legend of ``ax``'s labelled artists (or of every axes of ``panels``, each
+    label once), outside the axes so that it never hides data: to the right of ``ax``,
+    or ``below`` the figure's axes in columns."""
+    handles, labels = [], []
+    for each in panels or [ax]:
+        for handle, label in zip(*each.get_legend_handles_labels(), strict=True):
+            if label not in labels:
+                handles.append(handle)
+                labels.append(label)
     if not handles:
         return
     title = IDENTICAL_NOTE if merged else None

@@ -206,19 +206,33 @@ def test_speeds_and_algorithms_label_the_lines(results: list[SimulationResult]) 
     ]
 
 
-def test_learners_share_the_colour_of_their_m_and_differ_in_line_style(
+def test_learners_at_several_m_get_a_panel_per_m_and_a_colour_per_learner(
     results: list[SimulationResult],
 ) -> None:
-    dist = [r for r in results if r.algorithm == "dist-ucrl"]
+    dist = [r for r in results if r.algorithm == "dist-ucrl"]  # M = 1, 4 x seeds 0, 1
     runs = [variant(r, label=name, learner=name, offset=k)
             for k, name in enumerate(("paper", "union")) for r in dist]  # fmt: skip
-    lines = curve_lines(regret_figure(runs).axes[0])
-    assert [line.get_label() for line in lines] == [
-        "paper, M=1", "paper, M=4", "union, M=1", "union, M=4"
-    ]  # fmt: skip
-    colours = [line.get_color() for line in lines]
-    assert colours[0] == colours[2] != colours[1] == colours[3]
-    assert [line.get_linestyle() for line in lines] == ["-", "-", "--", "--"]
+    fig = regret_figure(runs)
+    assert [ax.get_title() for ax in fig.axes] == ["M=1", "M=4"]
+    assert "one panel per M, each on its own scale" in heading(fig)
+    colours = {}
+    for ax, m in zip(fig.axes, (1, 4), strict=True):
+        lines = curve_lines(ax)
+        assert [line.get_label() for line in lines] == ["paper", "union"]
+        for line, name in zip(lines, ("paper", "union"), strict=True):
+            assert colours.setdefault(name, line.get_color()) == line.get_color()
+            np.testing.assert_allclose(  # each panel draws its own M's runs
+                line.get_ydata(),
+                np.mean([r.average_regret for r in runs
+                         if r.agents == m and r.config.label == name], axis=0))  # fmt: skip
+        assert ax.get_ylim()[1] < 1.5 * max(line.get_ydata().max() for line in lines)
+    assert colours["paper"] != colours["union"]
+    shown = [[t.get_text() for t in ax.get_legend().get_texts()] for ax in fig.axes
+             if ax.get_legend() is not None]  # fmt: skip
+    assert shown == [["paper", "union"]]  # one legend, each name once
+    # one M, or names that are all algorithms: one axes, a colour per M
+    assert len(regret_figure([r for r in runs if r.agents == 4]).axes) == 1
+    assert len(regret_figure(results).axes) == 1
 
 
 def error_bars(ax: Axes, label: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
