@@ -48,7 +48,8 @@ def _kl_f(p: np.ndarray, u: np.ndarray, top: float, c0: float, x: float) -> tupl
             logs += p[i] * (math.log1p(z) if z >= -0.5 else math.log(y / c))
             tilt += p[i] * d / y
             a += p[i] / y
-            b += p[i] / (y * y)
+            yy = y * y  # 0.0 when y is subnormal: the slope is then +inf, not an error
+            b += p[i] / yy if yy > 0.0 else math.inf
     return logs + math.log1p(-tilt), a - b / a
 
 
@@ -62,7 +63,27 @@ def _kl_shift(p: np.ndarray, u: np.ndarray, top: float, x: float) -> float:
             y = x + (top - u[i])
             num += p[i] * (top - u[i]) / y
             den += p[i] / y
+    if den == math.inf:  # some nu - u_i is so small that 1 / it overflows: rescale
+        scale = _smallest_gap(p, u, top, x)
+        num = 0.0
+        den = 0.0
+        for i in range(u.shape[0]):
+            if p[i] > 0.0:
+                w = p[i] * (scale / (x + (top - u[i])))
+                num += w * (top - u[i])
+                den += w
     return num / den
+
+
+@nb.njit(cache=True, inline="always")
+def _smallest_gap(p: np.ndarray, u: np.ndarray, top: float, x: float) -> float:
+    """The smallest ``nu - u_i`` on the support at ``nu = top + x``: the tilted weights
+    ``p_i / (nu - u_i)`` taken times it stay finite (only their ratios matter)."""
+    smallest = math.inf
+    for i in range(u.shape[0]):
+        if p[i] > 0.0:
+            smallest = min(smallest, x + (top - u[i]))
+    return smallest
 
 
 @nb.njit(cache=True)
@@ -174,10 +195,11 @@ def kl_distribution(p: np.ndarray, eps: float, u: np.ndarray) -> np.ndarray:
         return q
     if case == 1:
         return p / p.sum()
+    scale = _smallest_gap(p, u, top, x)  # the weights taken times it stay finite
     den = 0.0
     for i in range(n):
         if p[i] > 0.0:
-            den += p[i] / (x + (top - u[i]))
+            den += p[i] * (scale / (x + (top - u[i])))
     r = 0.0
     if case == 2:
         f0, _ = _kl_f(p, u, top, c0, x)
@@ -185,5 +207,5 @@ def kl_distribution(p: np.ndarray, eps: float, u: np.ndarray) -> np.ndarray:
         q[j] = r
     for i in range(n):
         if p[i] > 0.0:
-            q[i] = (1.0 - r) * (p[i] / (x + (top - u[i]))) / den
+            q[i] = (1.0 - r) * (p[i] * (scale / (x + (top - u[i])))) / den
     return q

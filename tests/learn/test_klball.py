@@ -7,7 +7,7 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 from oracles import klucrl as oracle
 from scipy.optimize import minimize
@@ -32,6 +32,8 @@ def kl_problems(draw, max_states=7):
 
 @settings(max_examples=300, deadline=None)
 @given(kl_problems())
+# a zero-count state a subnormal above the support's one value: nu - u_i squared is 0.0
+@example((np.array([1.0, 0.0]), 1.0, np.array([0.0, 5e-324])))
 def test_kl_maximisation_matches_the_dual(problem):
     p, eps, u = problem
     value = kl_value(p, eps, u)
