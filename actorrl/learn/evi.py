@@ -141,7 +141,12 @@ def optimistic_iteration(
     nb.literally(kind)  # compiled once per kind: the branches below fold away
     n_states, n_actions = r_tilde.shape
     mass = np.empty((n_states, n_actions))
-    ranked = kind == BOX  # BOX ranks the states by value; L1 only for a ball < the simplex
+    # BOX and KL rank the states by value; L1 only for a ball smaller than the simplex
+    ranked = kind in (BOX, KL)
+    if kind == KL:  # the laws' supports, once: KL works on them (O(support) per pair)
+        indptr, cols, pv = _supports(p_hat)
+    else:
+        indptr, cols, pv = np.zeros(1, np.int64), np.zeros(0, np.int64), np.zeros(0)
     if kind == L1:
         for s in range(n_states):
             for a in range(n_actions):
@@ -165,7 +170,8 @@ def optimistic_iteration(
                 elif kind == BOX:
                     v = _box_value(lower[s, a], upper[s, a], u, order)
                 elif kind == KL:
-                    v = _kl_value(p_hat[s, a], radius[s, a], u)
+                    i = s * n_actions + a
+                    v = _kl_value(cols, pv, indptr[i], indptr[i + 1], radius[s, a], u, order)
                 else:
                     v = _expected_value(p_hat[s, a], u)
                 q = r_tilde[s, a] + v
@@ -186,6 +192,29 @@ def optimistic_iteration(
         if hi - lo < eps:
             return policy, it, u
     return policy, -max_iter, u
+
+
+@nb.njit(cache=True)
+def _supports(p_hat: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The non-zeros of ``p_hat`` (S, A, S) by pair ``s * A + a``: ``(indptr, next
+    states, probabilities)``, next states increasing."""
+    n_states, n_actions, _ = p_hat.shape
+    indptr = np.zeros(n_states * n_actions + 1, dtype=np.int64)
+    for s in range(n_states):
+        for a in range(n_actions):
+            indptr[s * n_actions + a + 1] = indptr[s * n_actions + a] + np.count_nonzero(
+                p_hat[s, a] > 0.0)
+    cols = np.empty(indptr[-1], dtype=np.int64)
+    pv = np.empty(indptr[-1])
+    k = 0
+    for s in range(n_states):
+        for a in range(n_actions):
+            for t in range(p_hat.shape[2]):
+                if p_hat[s, a, t] > 0.0:
+                    cols[k] = t
+                    pv[k] = p_hat[s, a, t]
+                    k += 1
+    return indptr, cols, pv
 
 
 @nb.njit(cache=True, inline="always")
