@@ -202,8 +202,10 @@ def _supports(p_hat: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     indptr = np.zeros(n_states * n_actions + 1, dtype=np.int64)
     for s in range(n_states):
         for a in range(n_actions):
-            indptr[s * n_actions + a + 1] = indptr[s * n_actions + a] + np.count_nonzero(
-                p_hat[s, a] > 0.0)
+            listed = 0
+            for t in range(p_hat.shape[2]):
+                listed += p_hat[s, a, t] > 0.0
+            indptr[s * n_actions + a + 1] = indptr[s * n_actions + a] + listed
     cols = np.empty(indptr[-1], dtype=np.int64)
     pv = np.empty(indptr[-1])
     k = 0
