@@ -5,12 +5,12 @@ from __future__ import annotations
 from actorrl.learn import bernstein, klucrl, psrl, union
 from actorrl.learn.pooled import Pooled
 from actorrl.learn.registry import Learner, register
-from actorrl.learn.sparse import sparse_l1_pays, sparse_synchronize_support
+from actorrl.learn.sparse import sparse_pays, sparse_synchronize_support
 from actorrl.learn.synchronize import synchronize
 
 
 def _paper(pooled: Pooled):
-    if sparse_l1_pays(pooled):
+    if sparse_pays(pooled):
         return sparse_synchronize_support(*pooled.support, pooled.reward_sums, pooled.agents,
                                           pooled.total, pooled.max_iter)
     return synchronize(pooled.transitions, pooled.reward_sums, pooled.agents, pooled.total,
@@ -18,7 +18,7 @@ def _paper(pooled: Pooled):
 
 
 def _union(pooled: Pooled):
-    if sparse_l1_pays(pooled):
+    if sparse_pays(pooled):
         return union.sparse_synchronize(*pooled.support, pooled.reward_sums, pooled.agents,
                                         pooled.total, pooled.max_iter)
     return union.synchronize(pooled.transitions, pooled.reward_sums, pooled.agents,
@@ -26,6 +26,10 @@ def _union(pooled: Pooled):
 
 
 def _bernstein(pooled: Pooled):
+    if sparse_pays(pooled):
+        return bernstein.sparse_synchronize(*pooled.support, pooled.reward_sums,
+                                            pooled.agents, pooled.total, pooled.max_iter,
+                                            pooled.params["delta"])
     return bernstein.synchronize(pooled.transitions, pooled.reward_sums, pooled.agents,
                                  pooled.total, pooled.max_iter, pooled.params["delta"])
 

@@ -266,7 +266,7 @@ SPARSE_MAX_DENSITY = 0.25
 """Above this fraction of non-zero counts the dense loops are faster."""
 
 
-def sparse_l1_pays(pooled) -> bool:
+def sparse_pays(pooled) -> bool:
     """Whether the sparse path is the faster for these pooled counts (it computes the
     same policy either way): enough states, and few enough non-zeros."""
     return (pooled.n_states >= SPARSE_MIN_STATES

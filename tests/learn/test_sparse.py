@@ -1,14 +1,14 @@
-"""The sparse L1 SYNCHRONIZE computes exactly what the dense one computes."""
+"""The sparse SYNCHRONIZE computes exactly what the dense one computes."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
+from counts_support import pooled_counts
 from hypothesis import given, settings
-from hypothesis import strategies as st
 
-from actorrl.envs import garnet, gridworld, riverswim
-from actorrl.learn import union
+from actorrl.envs import garnet
+from actorrl.learn import bernstein, union
 from actorrl.learn.bounds import confidence_bounds
 from actorrl.learn.empirical import empirical_model
 from actorrl.learn.evi import extended_value_iteration
@@ -21,23 +21,6 @@ from actorrl.learn.sparse import (
     support,
 )
 from actorrl.learn.synchronize import synchronize
-
-
-@st.composite
-def pooled_counts(draw):
-    """Counts on an MDP's support (or anywhere), few or many, and reward sums."""
-    mdp = draw(st.sampled_from([riverswim(6), gridworld(), garnet(12, 3, 2, seed=4),
-                                garnet(30, 2, 3, seed=5)]))
-    rng = np.random.default_rng(draw(st.integers(0, 2**32 - 1)))
-    scale = draw(st.sampled_from([0, 1, 3, 50, 10_000]))
-    anywhere = draw(st.booleans())
-    allowed = np.ones(mdp.transitions.shape, bool) if anywhere else mdp.transitions > 0
-    keep = allowed & (rng.random(allowed.shape) < draw(st.floats(0.0, 1.0)))
-    counts = np.where(keep, rng.integers(0, scale + 1, allowed.shape), 0).astype(np.int64)
-    visits = counts.sum(axis=2)
-    sums = np.floor(rng.random(visits.shape) * (visits + 1))  # Bernoulli reward sums
-    agents = draw(st.sampled_from([1, 4, 16]))
-    return counts, sums, agents, float(counts.sum())
 
 
 @settings(max_examples=150, deadline=None)
@@ -76,13 +59,14 @@ def test_the_iteration_cap_is_reported_the_same_way():
 @pytest.mark.parametrize(("learner", "module", "name"), [
     ("paper", "builtin", "sparse_synchronize_support"),
     ("union", "union", "sparse_synchronize"),
+    ("bernstein", "bernstein", "sparse_synchronize"),
 ])
-def test_the_l1_learners_take_the_sparse_path_where_it_pays_with_the_same_run(
+def test_the_learners_take_the_sparse_path_where_it_pays_with_the_same_run(
         monkeypatch, learner, module, name):
     import actorrl
     from actorrl.learn import builtin, sparse
 
-    owner = {"builtin": builtin, "union": union}[module]
+    owner = {"builtin": builtin, "union": union, "bernstein": bernstein}[module]
     mdp = garnet(80, 3, 2, seed=7)
     kwargs = {"agents": 4, "horizon": 3_000, "seed": 1, "learner": learner}
     calls = []
