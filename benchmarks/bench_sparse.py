@@ -1,4 +1,4 @@
-"""Dense against sparse SYNCHRONIZE (the paper's L1 set), side by side, over S.
+"""Dense against sparse SYNCHRONIZE (the paper's L1 set, Bernstein's box, KL), over S.
 
     python benchmarks/bench_sparse.py [--repeat 5] [--sizes 20 100 500 2000]
 
@@ -8,7 +8,9 @@ synchronisation (confidence bounds + EVI to convergence) on the dense path and o
 sparse path, their EVI iteration counts (equal: the two compute the same thing bit for
 bit), the sparse path's parts (listing the non-zeros of the dense counts, and one EVI
 iteration, whose cost should grow as S log S + nnz) and the ratio. Best of ``repeat``
-after a warm-up.
+after a warm-up. Two more tables do the same for the ``bernstein`` and ``kl`` learners
+(their sparse paths timed from the listed non-zeros, as the engines' pooled counts hand
+them over).
 """
 
 from __future__ import annotations
@@ -20,6 +22,7 @@ import numpy as np
 from timing import best_time
 
 from actorrl.envs import garnet
+from actorrl.learn import bernstein, klucrl
 from actorrl.learn.sparse import (
     sparse_confidence_bounds,
     sparse_extended_value_iteration,
@@ -73,7 +76,34 @@ def main() -> None:
         print(f"{n_states:>6} {nnz:>7} {dense_it:>6} {dense_s * 1e3:>9.2f} "
               f"{sparse_s * 1e3:>10.2f} {dense_s / sparse_s:>11.1f}x "
               f"{listing_s * 1e3:>11.2f} {per_iter:>8.1f} {per_iter / work * 1e3:>28.1f}")
+    for name, module in (("bernstein", bernstein), ("kl", klucrl)):
+        learner_table(name, module, args)
 
+
+def learner_table(name: str, module, args) -> None:
+    """Dense against sparse SYNCHRONIZE of a learner with parameter ``delta``; its sparse
+    path timed from the listed non-zeros (as the engines' pooled counts hand them over)."""
+    print()
+    print(f"{name} (delta = 0.05), same counts, best of {args.repeat}")
+    print(f"{'S':>6} {'nnz':>7} {'iters':>6} {'dense ms':>9} {'sparse ms':>10} "
+          f"{'dense/sparse':>12} {'us/iter':>8} {'ns/iter per (S log S + nnz)':>28}")
+    for n_states in args.sizes:
+        counts, sums = pooled(n_states, args.samples)
+        total = float(counts.sum())
+        listed = support(counts)
+        dense_s, (dense_policy, dense_it) = best_time(
+            lambda c=counts, r=sums, t=total: module.synchronize(c, r, 16, t, 100_000, 0.05),
+            args.repeat)
+        sparse_s, (sparse_policy, sparse_it) = best_time(
+            lambda m=listed, r=sums, t=total: module.sparse_synchronize(
+                *m, r, 16, t, 100_000, 0.05), args.repeat)
+        assert sparse_it == dense_it and np.array_equal(sparse_policy, dense_policy)
+        nnz = int(np.count_nonzero(counts))
+        per_iter = sparse_s / abs(sparse_it) * 1e6
+        work = n_states * math.log2(n_states) + nnz
+        print(f"{n_states:>6} {nnz:>7} {dense_it:>6} {dense_s * 1e3:>9.2f} "
+              f"{sparse_s * 1e3:>10.2f} {dense_s / sparse_s:>11.1f}x "
+              f"{per_iter:>8.1f} {per_iter / work * 1e3:>28.1f}")
 
 if __name__ == "__main__":
     main()

@@ -35,6 +35,10 @@ def _bernstein(pooled: Pooled):
 
 
 def _kl(pooled: Pooled):
+    if sparse_pays(pooled):
+        return klucrl.sparse_synchronize(*pooled.support, pooled.reward_sums, pooled.agents,
+                                         pooled.total, pooled.max_iter,
+                                         pooled.params["delta"])
     return klucrl.synchronize(pooled.transitions, pooled.reward_sums, pooled.agents,
                               pooled.total, pooled.max_iter, pooled.params["delta"])
 

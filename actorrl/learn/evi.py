@@ -139,14 +139,53 @@ def optimistic_iteration(
     what a kind does not use). ``iterations`` is negative when the cap stopped the loop.
     """
     nb.literally(kind)  # compiled once per kind: the branches below fold away
-    n_states, n_actions = r_tilde.shape
-    mass = np.empty((n_states, n_actions))
-    # BOX and KL rank the states by value; L1 only for a ball smaller than the simplex
-    ranked = kind in (BOX, KL)
     if kind == KL:  # the laws' supports, once: KL works on them (O(support) per pair)
         indptr, cols, pv = _supports(p_hat)
     else:
         indptr, cols, pv = np.zeros(1, np.int64), np.zeros(0, np.int64), np.zeros(0)
+    return _iterate(kind, p_hat, radius, lower, upper, indptr, cols, pv, r_tilde, eps,
+                    max_iter)
+
+
+@nb.njit(cache=True)
+def kl_iteration(
+    indptr: np.ndarray,
+    cols: np.ndarray,
+    pv: np.ndarray,
+    radius: np.ndarray,
+    r_tilde: np.ndarray,
+    eps: float,
+    max_iter: int,
+) -> tuple[np.ndarray, int, np.ndarray]:
+    """``optimistic_iteration(KL, ...)`` from the supports of ``p_hat``: pair ``i = s A +
+    a`` has probabilities ``pv[j]`` on next states ``cols[j]`` (increasing) for ``j`` in
+    ``indptr[i]:indptr[i + 1]`` (a :func:`~actorrl.learn.sparse.support` layout), without
+    the dense (S, A, S) law. The same ``(policy, iterations, u)``."""
+    none = np.empty((0, 0, 0))
+    return _iterate(KL, none, radius, none, none, indptr, cols, pv, r_tilde, eps, max_iter)
+
+
+@nb.njit(cache=True)
+def _iterate(
+    kind: int,
+    p_hat: np.ndarray,
+    radius: np.ndarray,
+    lower: np.ndarray,
+    upper: np.ndarray,
+    indptr: np.ndarray,
+    cols: np.ndarray,
+    pv: np.ndarray,
+    r_tilde: np.ndarray,
+    eps: float,
+    max_iter: int,
+) -> tuple[np.ndarray, int, np.ndarray]:
+    """The loop of :func:`optimistic_iteration`; ``KL`` reads its laws from ``indptr,
+    cols, pv`` (the supports), the other kinds from ``p_hat`` or ``lower, upper``."""
+    nb.literally(kind)
+    n_states, n_actions = r_tilde.shape
+    mass = np.empty((n_states, n_actions))
+    # BOX and KL rank the states by value; L1 only for a ball smaller than the simplex
+    ranked = kind in (BOX, KL)
     if kind == L1:
         for s in range(n_states):
             for a in range(n_actions):

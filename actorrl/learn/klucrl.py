@@ -25,7 +25,8 @@ import numpy as np
 
 from actorrl.learn.bernstein import check_delta
 from actorrl.learn.empirical import empirical_model, pooled_time
-from actorrl.learn.evi import KL, optimistic_iteration
+from actorrl.learn.evi import KL, kl_iteration, optimistic_iteration
+from actorrl.learn.sparse import sparse_empirical_model
 
 PARAMETERS = {"delta": 0.05}
 
@@ -41,20 +42,28 @@ def kl_bounds(
     delta: float,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
     """``(p_hat, r_tilde, kl_radius, eps)`` of the KL-UCRL confidence set."""
-    n_states, n_actions, _ = transition_counts.shape
+    p_hat, r_hat, n = empirical_model(transition_counts, reward_sums)
+    r_tilde, radius, eps = _radii(r_hat, n, agents, total, delta)
+    return p_hat, r_tilde, radius, eps
+
+
+@nb.njit(cache=True)
+def _radii(r_hat: np.ndarray, n: np.ndarray, agents: int, total: float, delta: float
+           ) -> tuple[np.ndarray, np.ndarray, float]:
+    """``(r_tilde, kl_radius, eps)`` from the empirical rewards and ``n = max(1, N)``."""
+    n_states, n_actions = r_hat.shape
     mt = pooled_time(agents, total)
     log_t = math.log(max(2.0, mt))
     b = math.log(2.0 * math.e * n_states * n_states * n_actions * log_t / delta)
     c_p = n_states * (b + math.log(b + 1.0 / log_t) * (1.0 + 1.0 / (b + 1.0 / log_t)))
     c_r = math.sqrt(math.log(4.0 * n_states * n_actions * log_t / delta) / 1.99)
-    p_hat, r_hat, n = empirical_model(transition_counts, reward_sums)
     radius = np.empty((n_states, n_actions))
     r_tilde = np.empty((n_states, n_actions))
     for s in range(n_states):
         for a in range(n_actions):
             radius[s, a] = c_p / n[s, a]
             r_tilde[s, a] = r_hat[s, a] + c_r / math.sqrt(n[s, a])
-    return p_hat, r_tilde, radius, 1.0 / math.sqrt(mt)
+    return r_tilde, radius, 1.0 / math.sqrt(mt)
 
 
 @nb.njit(cache=True)
@@ -68,4 +77,18 @@ def synchronize(
     policy, iterations, _ = optimistic_iteration(
         KL, p_hat, radius, none, none, r_tilde, eps, max_iter
     )
+    return policy, iterations
+
+
+@nb.njit(cache=True)
+def sparse_synchronize(
+    indptr: np.ndarray, next_states: np.ndarray, counts: np.ndarray,
+    reward_sums: np.ndarray, agents: int, total: float, max_iter: int, delta: float,
+) -> tuple[np.ndarray, int]:
+    """:func:`synchronize` from the pooled counts' non-zeros
+    (:func:`~actorrl.learn.sparse.support`): the same policy and iteration count."""
+    p_nz, r_hat, n = sparse_empirical_model(indptr, counts, reward_sums)
+    r_tilde, radius, eps = _radii(r_hat, n, agents, total, delta)
+    policy, iterations, _ = kl_iteration(indptr, next_states, p_nz, radius, r_tilde, eps,
+                                         max_iter)
     return policy, iterations

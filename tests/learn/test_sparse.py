@@ -8,10 +8,10 @@ from counts_support import pooled_counts
 from hypothesis import given, settings
 
 from actorrl.envs import garnet
-from actorrl.learn import bernstein, union
+from actorrl.learn import bernstein, klucrl, union
 from actorrl.learn.bounds import confidence_bounds
 from actorrl.learn.empirical import empirical_model
-from actorrl.learn.evi import extended_value_iteration
+from actorrl.learn.evi import KL, extended_value_iteration, kl_iteration, optimistic_iteration
 from actorrl.learn.sparse import (
     density,
     sparse_confidence_bounds,
@@ -60,13 +60,15 @@ def test_the_iteration_cap_is_reported_the_same_way():
     ("paper", "builtin", "sparse_synchronize_support"),
     ("union", "union", "sparse_synchronize"),
     ("bernstein", "bernstein", "sparse_synchronize"),
+    ("kl", "klucrl", "sparse_synchronize"),
 ])
 def test_the_learners_take_the_sparse_path_where_it_pays_with_the_same_run(
         monkeypatch, learner, module, name):
     import actorrl
     from actorrl.learn import builtin, sparse
 
-    owner = {"builtin": builtin, "union": union, "bernstein": bernstein}[module]
+    owner = {"builtin": builtin, "union": union, "bernstein": bernstein,
+             "klucrl": klucrl}[module]
     mdp = garnet(80, 3, 2, seed=7)
     kwargs = {"agents": 4, "horizon": 3_000, "seed": 1, "learner": learner}
     calls = []
@@ -104,3 +106,24 @@ def test_the_sparse_union_learner_equals_the_dense_one(case):
     sparse = union.sparse_synchronize(indptr, next_states, nz, sums, agents, total, 100_000)
     np.testing.assert_array_equal(sparse[0], dense[0])
     assert sparse[1] == dense[1]
+
+
+@settings(max_examples=80, deadline=None)
+@given(pooled_counts())
+def test_the_sparse_kl_learner_equals_the_dense_one(case):
+    """KL-UCRL from the pooled counts' non-zeros: the same policy, iterations and values
+    as the dense loop, which lists the supports of ``p_hat`` itself."""
+    counts, sums, agents, total = case
+    p_hat, r_tilde, radius, eps = klucrl.kl_bounds(counts, sums, agents, total, 0.05)
+    none = np.empty((0, 0, 0))
+    dense = optimistic_iteration(KL, p_hat, radius, none, none, r_tilde, eps, 100_000)
+    indptr, next_states, nz = support(counts)
+    p_nz = sparse_empirical_model(indptr, nz, sums)[0]
+    sparse = kl_iteration(indptr, next_states, p_nz, radius, r_tilde, eps, 100_000)
+    np.testing.assert_array_equal(sparse[0], dense[0])
+    assert sparse[1] == dense[1]
+    np.testing.assert_array_equal(sparse[2], dense[2])
+    learner = klucrl.sparse_synchronize(indptr, next_states, nz, sums, agents, total,
+                                        100_000, 0.05)
+    np.testing.assert_array_equal(learner[0], dense[0])
+    assert learner[1] == dense[1]
