@@ -11,9 +11,11 @@ wrong one; tokens are never logged) and validated completely before anything cha
 malformed JSON 400, content the served OpenAPI document excludes 422, conflicts with the
 run (its state, the event a message answers, the steps its agent can have made) 409,
 bodies over the cap 413, limits 429, each with a JSON error. Uploads are idempotent per
-(agent, epoch), and every message per (agent, answered event, kind). With a state file,
-each upload is persisted before it is acknowledged and the coordinator's state at every
-sync, so a killed coordinator restarted on the same file resumes and loses no acknowledged sample.
+(agent, epoch), and every message per (agent, answered event, kind); a progress answering
+an event sent before a restart is moot (acknowledged, not delivered: the restarted
+coordinator asks again). With a state file, each upload is persisted before it is
+acknowledged and the coordinator's state at every sync, so a killed coordinator restarted
+on the same file resumes and loses no acknowledged sample.
 """
 
 from __future__ import annotations
@@ -389,6 +391,15 @@ class CoordinatorService:
             return _json(api.Ack(True, duplicate=True))
         if getattr(message, "epoch", self.coordinator.epoch) < self.coordinator.epoch:
             # a late retry of an epoch that is over: received before, or moot
+            return _json(api.Ack(True, duplicate=True))
+        if type(message) is msg.Progress and self.grants.from_before(envelope.reply_to):
+            # It answers an advance of the process before a restart (a POST the kill cut
+            # off, retried, or an event read before the kill). This process sends its own
+            # windows and the agent answers each; the coordinator takes an agent's next
+            # progress as its answer to the window it awaits, so this one would make each
+            # later answer one window late and could hide the agent's trigger from the
+            # cut. It carries no sample: moot.
+            self.replies.add(key)
             return _json(api.Ack(True, duplicate=True))
         if isinstance(message, msg.SyncRequest | msg.Report):
             once = (agent, getattr(message, "epoch", -1), message.KIND)

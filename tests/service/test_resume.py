@@ -1,0 +1,221 @@
+"""A restarted coordinator takes no answer to an event of the process before it: an agent's
+progress that answers an advance sent before the restart (a POST the kill cut off and the
+agent retries, or an event it read before the kill) is acknowledged and dropped, so the new
+coordinator pairs every answer with the window it asked about."""
+
+from __future__ import annotations
+
+import asyncio
+import contextlib
+
+import aiohttp
+import msgspec
+import numpy as np
+import pytest
+from aiohttp import web
+from service_support import AUTH, TOKEN, as_agent, small_plan
+
+import actorrl
+import actorrl.service.remote as remote
+from actorrl.runtime import messages as msg
+from actorrl.runtime.transport.http import HttpAgentTransport
+from actorrl.service.server import CoordinatorService
+from actorrl.simulate import plan_run
+
+
+async def serve(service: CoordinatorService, port: int = 0) -> tuple[web.AppRunner, int]:
+    runner = web.AppRunner(service.app(), access_log=None, shutdown_timeout=0.5)
+    await runner.setup()
+    site = web.TCPSite(runner, "127.0.0.1", port)
+    await site.start()
+    return runner, runner.addresses[0][1]
+
+
+async def events(session, url, service, agent, after=0):
+    async with session.get(f"{url}/v1/events?agent={agent}&after={after}&timeout=0",
+                           headers=as_agent(service, agent)) as response:
+        assert response.status == 200, await response.text()
+        return (await response.json())["events"]
+
+
+async def next_event(session, url, service, agent, after, kind, timeout=10.0):
+    """The first event of ``kind`` after ``after`` in the agent's log (None: none within
+    ``timeout`` seconds)."""
+    loop = asyncio.get_running_loop()
+    deadline = loop.time() + timeout
+    while loop.time() < deadline:
+        for event in await events(session, url, service, agent, after):
+            if event["message"]["type"] == kind:
+                return event
+        await asyncio.sleep(0.02)
+    return None
+
+
+async def progress(session, url, service, agent, reply_to, epoch, time):
+    body = {"agent": agent, "reply_to": reply_to,
+            "message": {"type": "Progress", "epoch": epoch, "agent": agent, "time": time}}
+    async with session.post(f"{url}/v1/progress", json=body,
+                            headers=as_agent(service, agent)) as response:
+        assert response.status == 200, await response.text()
+        return await response.json()
+
+
+async def test_a_progress_answering_an_advance_from_before_a_restart_is_dropped(tmp_path):
+    """The new coordinator awaits each agent's answer to its own advance: a progress that
+    answers the advance of the process before the restart does not stand in for it."""
+    state = tmp_path / "state.sqlite"
+    plan = small_plan(agents=2)
+    first = CoordinatorService(plan, TOKEN, state)
+    runner, port = await serve(first)
+    url = f"http://127.0.0.1:{port}"
+    async with aiohttp.ClientSession() as session:
+        for agent in range(2):
+            async with session.post(f"{url}/v1/join", json={"agent": agent},
+                                    headers=AUTH) as response:
+                assert response.status == 200
+        old = await next_event(session, url, first, 0, 0, "Advance")
+        assert old is not None
+        await runner.cleanup()  # the coordinator dies with its first window unanswered
+
+        second = CoordinatorService(plan, TOKEN, state)
+        assert second.resume is not None and second.resume["epoch"] == 0
+        runner, port = await serve(second, port)
+        try:
+            windows = [await next_event(session, url, second, agent, 0, "Advance")
+                       for agent in range(2)]
+            assert all(w is not None and w["seq"] > old["seq"] for w in windows)
+            until = windows[0]["message"]["until"]
+            assert windows[1]["message"]["until"] == until
+            # agent 0's answer to the old window (retried after the kill) is moot
+            ack = await progress(session, url, second, 0, old["seq"], 0,
+                                 old["message"]["until"])
+            assert ack == {"ok": True, "duplicate": True}
+            await progress(session, url, second, 1, windows[1]["seq"], 0, until)
+            # so the coordinator still awaits agent 0's answer to its window: nothing new
+            assert await next_event(session, url, second, 1, windows[1]["seq"], "Advance",
+                                    timeout=0.5) is None
+            assert await next_event(session, url, second, 1, windows[1]["seq"], "Pause",
+                                    timeout=0.1) is None
+            ack = await progress(session, url, second, 0, windows[0]["seq"], 0, until)
+            assert ack == {"ok": True, "duplicate": False}
+            # the round is complete: the next window
+            assert await next_event(session, url, second, 1, windows[1]["seq"],
+                                    "Advance") is not None
+        finally:
+            await runner.cleanup()
+
+
+KILL_EPOCH = 40  # RiverSwim(6), 4 agents, seed 0: epoch 40 ends in its 4th window, at
+VICTIM = 0  # agent 0's trigger (t = 159); agents 1 and 2 trigger later in that window
+HORIZON = 300
+
+
+class Killed(CoordinatorService):
+    """A coordinator that 'dies' (as under SIGKILL) when agent ``VICTIM`` posts its first
+    progress of ``KILL_EPOCH``: the coordinator stops at once, and no request is answered
+    or changes anything from then on (the agents see their connections drop at cleanup)."""
+
+    def __init__(self, *args, **kwargs) -> None:
+        super().__init__(*args, **kwargs)
+        self.dead = asyncio.Event()
+
+    async def _hang(self) -> None:
+        await asyncio.Event().wait()
+
+    async def join(self, request: web.Request) -> web.Response:
+        if self.dead.is_set():
+            await self._hang()
+        return await super().join(request)
+
+    async def receive(self, request: web.Request) -> web.Response:
+        if self.dead.is_set():
+            await self._hang()
+        message = msgspec.json.decode(await request.read()).get("message", {})
+        if (message.get("type") == "Progress" and message.get("agent") == VICTIM
+                and message.get("epoch") == KILL_EPOCH):
+            self.dead.set()
+            assert self.task is not None
+            self.task.cancel()  # the coordinator does nothing more
+            await self._hang()
+        return await super().receive(request)
+
+
+def slow_victim() -> type[HttpAgentTransport]:
+    """An agent transport with which agent ``VICTIM`` answers each window of ``KILL_EPOCH``
+    last (a loaded machine): its ``n``-th progress of the epoch waits until every other
+    agent's ``n``-th one has been acknowledged (at most a few seconds)."""
+    posted = [0] * 4
+    changed = asyncio.Condition()
+
+    class SlowVictim(HttpAgentTransport):
+        async def to_coordinator(self, message: msg.AnyMessage) -> None:
+            if type(message) is not msg.Progress or message.epoch != KILL_EPOCH:
+                await super().to_coordinator(message)
+                return
+            if self.agent == VICTIM:
+                nth = posted[VICTIM] + 1
+                async with changed:
+                    with contextlib.suppress(TimeoutError):
+                        await asyncio.wait_for(changed.wait_for(
+                            lambda: min(posted[:VICTIM] + posted[VICTIM + 1:]) >= nth), 5.0)
+            await super().to_coordinator(message)
+            async with changed:
+                posted[self.agent] += 1
+                changed.notify_all()
+
+    return SlowVictim
+
+
+@pytest.fixture(scope="module")
+def reference():
+    return actorrl.simulate(actorrl.envs.riverswim(6), agents=4, horizon=HORIZON, seed=0,
+                            engine="actors")
+
+
+async def test_a_restart_mid_epoch_with_a_slow_agent_is_exact(tmp_path, monkeypatch,
+                                                               reference):
+    """The coordinator is killed while agent 0's progress of epoch 40 is on the wire, and
+    agent 0 is slow afterwards. Its retried progress (answering an advance of the dead
+    process) used to be taken as its answer to the restarted coordinator's first window,
+    and each later answer as the answer to the window after it: in the window that ends
+    the epoch the coordinator read agent 0's answer to the one before, missed its trigger
+    at t = 159 and cut at agent 1's (t = 167), agent 0 uploaded 8 steps fewer than that
+    cut (within the bound of a resumed epoch), and its upload of epoch 41 was refused:
+    'agent 0 completed 8 steps in epoch 41, not 16'. Now the run equals simulate."""
+    plan = plan_run(actorrl.envs.riverswim(6), agents=4, horizon=HORIZON, seed=0)
+    assert reference.sync_times[KILL_EPOCH:KILL_EPOCH + 2].tolist() == [140.0, 159.0]
+    monkeypatch.setattr(remote, "HttpAgentTransport", slow_victim())
+    state = tmp_path / "state.sqlite"
+    first = Killed(plan, TOKEN, state)
+    runner, port = await serve(first)
+    url = f"http://127.0.0.1:{port}"
+    async with aiohttp.ClientSession() as session:
+        agents = [asyncio.create_task(remote.run_agent(url, TOKEN, agent=i, retries=25,
+                                                       session=session))
+                  for i in range(4)]
+        await asyncio.wait_for(first.dead.wait(), 120)
+        await runner.cleanup()
+        second = CoordinatorService(plan, TOKEN, state)
+        assert second.resume is not None and second.resume["epoch"] == KILL_EPOCH
+        assert second.resume["cut"] is None  # killed before the epoch's cut
+        runner, _ = await serve(second, port)
+        try:
+            done, _ = await asyncio.wait([*agents, asyncio.ensure_future(second.done.wait())],
+                                         timeout=120, return_when=asyncio.FIRST_EXCEPTION)
+            failed = [task.exception() for task in done if task.exception() is not None]
+            assert not failed, failed
+            await asyncio.wait_for(second.done.wait(), 60)
+            reports = await asyncio.wait_for(asyncio.gather(*agents), 60)
+        finally:
+            for task in agents:
+                task.cancel()
+            await runner.cleanup()
+    assert second.error is None, second.error
+    result = second.result
+    assert result is not None
+    assert result.sync_times.tolist() == reference.sync_times.tolist()
+    assert result.policies.tolist() == reference.policies.tolist()
+    assert [r.steps for r in reports] == reference.steps.tolist()
+    assert [r.triggers for r in reports] == reference.triggers.tolist()
+    np.testing.assert_allclose([r.regret for r in reports], reference.regret, rtol=0,
+                               atol=1e-9)
