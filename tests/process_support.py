@@ -34,10 +34,21 @@ def start_server(tmp_path, agents, horizon, *extra, port=0, env=None):
     env = {**(env or os.environ), "ACTORRL_TOKEN": TOKEN}
     server = subprocess.Popen([*CLI, "serve", "-s", str(path), "--port", str(port), *extra],
                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
+    return server, serving_port(server)
+
+
+def serving_port(server: subprocess.Popen) -> int:
+    """The port of ``actorrl serve``'s "serving ... on http://127.0.0.1:PORT" line (after
+    the first-run notice, which a cold kernel cache prints first)."""
     line = server.stderr.readline()
+    if line.startswith("compiling kernels, first run only"):
+        line = server.stderr.readline()
     match = re.search(r"on http://127\.0\.0\.1:(\d+)", line)
-    assert match, line + server.stderr.read()
-    return server, int(match.group(1))
+    if match is None:
+        server.kill()
+        _, rest = server.communicate()
+        raise AssertionError(line + rest)
+    return int(match.group(1))
 
 
 def start_agents(port, count, *extra):

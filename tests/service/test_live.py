@@ -17,7 +17,7 @@ import numpy as np
 import pytest
 from aiohttp import web
 from aiohttp.test_utils import TestClient, TestServer
-from process_support import CLI, SCENARIO
+from process_support import CLI, SCENARIO, serving_port
 from service_support import AUTH, TOKEN, small_plan
 
 from actorrl.runtime import messages as msg
@@ -317,8 +317,7 @@ def test_serve_prints_the_page_address(tmp_path, given):
     server = subprocess.Popen([*CLI, "serve", "-s", str(path), "--port", "0"],
                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
     try:
-        serving = server.stderr.readline()
-        port = re.search(r"on http://127\.0\.0\.1:(\d+)", serving).group(1)
+        port = serving_port(server)
         page = f"http://127.0.0.1:{port}/live"
         if given:
             assert server.stderr.readline() == f"live page: {page} (it asks for the token)\n"
