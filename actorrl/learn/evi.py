@@ -219,18 +219,25 @@ def _iterate(
                     best_action = a
             u_next[s] = best_value
             policy[s] = best_action
-        lo = np.inf
-        hi = -np.inf
-        for s in range(n_states):
-            diff = u_next[s] - u[s]
-            lo = min(lo, diff)
-            hi = max(hi, diff)
-        shift = u_next.min()
-        for s in range(n_states):
-            u[s] = u_next[s] - shift
-        if hi - lo < eps:
+        if _shift_and_converged(u, u_next, eps):
             return policy, it, u
     return policy, -max_iter, u
+
+
+@nb.njit(cache=True, inline="always")
+def _shift_and_converged(u: np.ndarray, u_next: np.ndarray, eps: float) -> bool:
+    """Move ``u_next`` into ``u`` shifted so that ``min u = 0``; True once ``span(u_next -
+    u) < eps`` (the stopping rule of every EVI loop, the dense and the sparse ones)."""
+    lo = np.inf
+    hi = -np.inf
+    for s in range(u.shape[0]):
+        diff = u_next[s] - u[s]
+        lo = min(lo, diff)
+        hi = max(hi, diff)
+    shift = u_next.min()
+    for s in range(u.shape[0]):
+        u[s] = u_next[s] - shift
+    return hi - lo < eps
 
 
 @nb.njit(cache=True)

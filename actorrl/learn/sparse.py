@@ -21,7 +21,7 @@ import math
 import numba as nb
 import numpy as np
 
-from actorrl.learn.evi import COVERS_SIMPLEX, TIE_TOLERANCE
+from actorrl.learn.evi import COVERS_SIMPLEX, TIE_TOLERANCE, _shift_and_converged
 
 
 @nb.njit(cache=True)
@@ -225,16 +225,7 @@ def sparse_extended_value_iteration(
                     best_action = a
             u_next[s] = best_value
             policy[s] = best_action
-        low = np.inf
-        high = -np.inf
-        for s in range(n_states):
-            diff = u_next[s] - u[s]
-            low = min(low, diff)
-            high = max(high, diff)
-        shift = u_next.min()
-        for s in range(n_states):
-            u[s] = u_next[s] - shift
-        if high - low < eps:
+        if _shift_and_converged(u, u_next, eps):
             return policy, it, u
     return policy, -max_iter, u
 
