@@ -76,6 +76,8 @@ class Coordinator(PooledSamples):
         self.on_sync: Callable[[Coordinator], None] | None = None
         # called with the epoch and the stops once an epoch's cut is decided
         self.on_cut: Callable[[int, dict[int, float]], None] | None = None
+        # called with the epoch and the final stops before the Finish events go out
+        self.on_finish: Callable[[int, dict[int, float]], None] | None = None
         self.grid = grid
         self.horizon = horizon
         self.horizon_ticks = grid.ticks(horizon)  # the horizon T in ticks
@@ -100,13 +102,17 @@ class Coordinator(PooledSamples):
         """Drive the whole run; returns the log with every agent's final report.
 
         ``resume`` (a snapshot of a previous coordinator of the same run, its acknowledged
-        uploads of the current epoch and that epoch's cut if decided) continues that run.
+        uploads of the current epoch and that epoch's cut if decided, or the end of the run
+        and the acknowledged reports if it had ended) continues that run.
         """
         if resume is None:
             await self._synchronize(0.0)
             start, length = 0.0, self.grid.ticks(1.0)
         else:
-            start, length = await self._resume(resume)
+            resumed = await self._resume(resume)
+            if resumed is None:  # the run had ended: the reports are all in
+                return self.log
+            start, length = resumed
         while True:
             if self.period:
                 stop_all = await self._scheduled_cut(start, self.period)
@@ -168,8 +174,9 @@ class Coordinator(PooledSamples):
             await self.transport.broadcast(receivers[stop],
                                            msg.Pause(self.epoch, self.grid.time(stop)))
 
-    async def _resume(self, state: dict) -> tuple[float, float]:
-        """Take over a previous coordinator's run from its durable state."""
+    async def _resume(self, state: dict) -> tuple[float, float] | None:
+        """Take over a previous coordinator's run from its durable state; None if the run
+        had ended (its end is then completed here)."""
         log = state["log"]
         self.counts.restore(state["transitions"], state["reward_sums"], state["total"])
         self.epoch = state["epoch"]
@@ -184,6 +191,17 @@ class Coordinator(PooledSamples):
         start = times[-1]
         length = (max(times[-1] - times[-2], grid.min_window) if len(times) > 1
                   else grid.ticks(1.0))
+        end = state.get("end")
+        if end is not None:
+            # The run had ended: no window runs again. The agents whose report was
+            # acknowledged may have exited; the others get the same Finish again.
+            stops = end["stops"]
+            self.everyone = [i for i in self.everyone if i in stops]
+            self.log.lost = list(end["lost"])
+            await self._announce(self.log.times[-1])
+            await self._end(stops, [r for r in state.get("reports", ())
+                                    if r.agent in self.everyone])
+            return None
         await self._announce(self.log.times[-1])
         cut = state.get("cut")
         if cut is None:
@@ -301,9 +319,20 @@ class Coordinator(PooledSamples):
             self._add(counts)
 
     async def _finish(self, stops: dict[int, float]) -> None:
-        for i in self.everyone:
-            await self.transport.to_agent(i, msg.Finish(self.grid.time(stops[i]), self.horizon))
-        reports = await self._gather(list(self.everyone), msg.Report)
+        """End the run: every live agent keeps its steps by its stop (ticks) and reports."""
+        times = {i: self.grid.time(stops[i]) for i in self.everyone}
+        if self.on_finish is not None:
+            self.on_finish(self.epoch, times)
+        await self._end(times, [])
+
+    async def _end(self, stops: dict[int, float], reports: list[msg.Report]) -> None:
+        """Send Finish (stops in simulated time) to the live agents not in ``reports`` (the
+        reports received already) and gather their reports."""
+        reported = {r.agent for r in reports}
+        missing = [i for i in self.everyone if i not in reported]
+        for i in missing:
+            await self.transport.to_agent(i, msg.Finish(stops[i], self.horizon))
+        reports = [*reports, *await self._gather(missing, msg.Report)]
         self.log.reports = sorted(reports, key=lambda r: r.agent)
 
     async def _synchronize(self, ticks: float) -> None:

@@ -233,16 +233,17 @@ def check_against_run(message: msg.AgentMessage, plan: RunPlan, context: Context
         raise Invalid(409, f"event {context.reply_to} of agent {agent} asks for no answer: "
                            "reply_to names the event a message answers")
     if isinstance(message, msg.Report):
-        if grant is None:
+        if grant is not None and grant.kind is not msg.Finish:
+            raise Invalid(409, f"event {context.reply_to} is not the end of the run: a "
+                               "report answers a Finish")
+        until = context.grants.final_stop(agent, context.reply_to)
+        if until is None:  # an event of an earlier process, before the run had ended
             most = steps.steps_by(plan.horizon)
             if message.steps > most:
                 raise Invalid(409, f"agent {agent} can make at most {most} steps, not "
                                    f"{message.steps}")
-        elif grant.kind is not msg.Finish:
-            raise Invalid(409, f"event {context.reply_to} is not the end of the run: a "
-                               "report answers a Finish")
-        elif message.steps != steps.steps_by(grant.until):
-            raise Invalid(409, f"agent {agent} completed {steps.steps_by(grant.until)} "
+        elif message.steps != steps.steps_by(until):
+            raise Invalid(409, f"agent {agent} completed {steps.steps_by(until)} "
                                f"steps by the end of the run, not {message.steps}")
         if message.triggers > message.steps:
             raise Invalid(409, f"{message.triggers} triggers but {message.steps} steps")

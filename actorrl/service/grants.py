@@ -25,12 +25,16 @@ class Grants:
     ``first_seq`` is the first event number of this coordinator process: an answer to an
     older event (sent before a restart) cannot be checked against its event. In the epoch
     a restarted coordinator resumed (``resumed``), agents may already be ahead of its new
-    advances: their positions are checked against bounds, not exactly.
+    advances: their positions are checked against bounds, not exactly. ``final`` holds the
+    agents' final stops when the run had ended before the restart (the Finish events of the
+    earlier process carried them): a report answering one of those is checked exactly.
     """
 
-    def __init__(self, agents: int, first_seq: int = 1, resumed: int = -1) -> None:
+    def __init__(self, agents: int, first_seq: int = 1, resumed: int = -1,
+                 final: dict[int, float] | None = None) -> None:
         self.first_seq = first_seq
         self.resumed = resumed
+        self.final = dict(final or {})
         self.events: list[dict[int, Grant]] = [{} for _ in range(agents)]
         self.cuts: list[dict[int, float]] = [{} for _ in range(agents)]
 
@@ -55,6 +59,14 @@ class Grants:
     def cut(self, agent: int, epoch: int) -> float | None:
         """Where ``agent`` stopped epoch ``epoch`` (None: not known to this process)."""
         return self.cuts[agent].get(epoch)
+
+    def final_stop(self, agent: int, seq: int) -> float | None:
+        """Where ``agent`` stops at the end of the run, if event ``seq`` is a Finish (of this
+        process, or of an earlier one once the run had ended); None if not known."""
+        grant = self.event(agent, seq)
+        if grant is not None:
+            return grant.until if grant.kind is msg.Finish else None
+        return self.final.get(agent) if self.from_before(seq) else None
 
     def exact(self, epoch: int) -> bool:
         """True if this process saw every advance of ``epoch`` its agents answer."""

@@ -15,7 +15,10 @@ bodies over the cap 413, limits 429, each with a JSON error. Uploads are idempot
 an event sent before a restart is moot (acknowledged, not delivered: the restarted
 coordinator asks again). With a state file, each upload is persisted before it is
 acknowledged and the coordinator's state at every sync, so a killed coordinator restarted
-on the same file resumes and loses no acknowledged sample.
+on the same file resumes and loses no acknowledged sample; at the end of the run the final
+stops are persisted before the Finish events go out and each report before it is
+acknowledged, so a coordinator restarted then sends the same Finish to the agents it has
+no report of and needs nothing from those that have exited.
 """
 
 from __future__ import annotations
@@ -90,12 +93,19 @@ class CoordinatorService:
         self._cut_at: float | None = None
         self.coordinator.on_cut = self._cut
         self.coordinator.on_sync = self._synced
+        self.coordinator.on_finish = self._finishing
         if self.store is not None:
             self._load(self.store)
+        stored: list[msg.Report] = self.resume["reports"] if self.resume is not None else []
+        for report in stored:  # received before the restart: a report sent again is moot
+            self.once.add((report.agent, -1, report.KIND))
         self.members = Membership(plan, self.store)
         self.keys, self.replacements = self.members.keys, self.members.replacements
         self.joined.update(self.keys)  # after a restart the members rejoin with their keys
         self.live = live.FleetMonitor(plan, self.coordinator, resumed=self.resume is not None)
+        for report in stored:
+            self.live.reports[report.agent] = report
+            self.live.time[report.agent] = plan.horizon
 
     # -- durable state ---------------------------------------------------------------------
     def _load(self, store: StateStore) -> None:
@@ -112,6 +122,8 @@ class CoordinatorService:
         if snapshot is not None:
             snapshot["uploads"] = store.uploads(snapshot["epoch"])
             snapshot["cut"] = store.cut(snapshot["epoch"])
+            snapshot["end"] = store.end(snapshot["epoch"])
+            snapshot["reports"] = store.reports() if snapshot["end"] is not None else []
             self.resume = snapshot
 
     def _cut(self, epoch: int, stops: dict[int, float]) -> None:
@@ -120,6 +132,11 @@ class CoordinatorService:
             self.store.save_cut(epoch, stops)
             if os.environ.get(KILL_AFTER_CUT) == str(epoch):  # fault injection (tests)
                 os.kill(os.getpid(), signal.SIGKILL)
+
+    def _finishing(self, epoch: int, stops: dict[int, float]) -> None:
+        """The run ends in ``epoch`` with these stops: stored before the Finish events."""
+        if self.store is not None:
+            self.store.save_end(epoch, stops, self.coordinator.log.lost)
 
     def _synced(self, coordinator) -> None:
         if self.store is not None:
@@ -162,7 +179,9 @@ class CoordinatorService:
         if getattr(self, "grants", None) is not None:
             return
         resumed = self.resume["epoch"] if self.resume is not None else -1
-        self.grants = Grants(self.plan.agents, self.transport.next_seq[0], resumed)
+        end = self.resume.get("end") if self.resume is not None else None
+        self.grants = Grants(self.plan.agents, self.transport.next_seq[0], resumed,
+                             end["stops"] if end is not None else None)
         self.transport.on_event = self.grants.sent
         if self.resume is not None and self.resume.get("cut"):
             for agent, stop in self.resume["cut"].items():
@@ -406,6 +425,8 @@ class CoordinatorService:
             if once in self.once:  # one request per (agent, epoch), one report per agent
                 self.replies.add(key)
                 return _json(api.Ack(True, duplicate=True))
+            if isinstance(message, msg.Report) and self.store is not None:
+                self.store.save_report(message)  # before its acknowledgement
             self.once.add(once)
         if isinstance(message, msg.Counts):
             upload = (agent, message.epoch)

@@ -1,10 +1,17 @@
 """The coordinator's durable state in SQLite: the fleet's members from their first join, a
 snapshot at every sync, each acknowledged upload (with the agent's position after it)
-before its acknowledgement, and each epoch's cut once decided.
+before its acknowledgement, each epoch's cut once decided, and at the end of the run its
+final stops (before the Finish events go out) and each report before its acknowledgement.
 
 A coordinator killed at any moment and restarted on the same file resumes from the last
 snapshot with every acknowledged upload: no acknowledged sample is lost, every member
 keeps its slot, and a lost agent's replacement starts from its last acknowledged upload.
+Killed at the end of the run, it sends the same Finish to the agents whose report it has
+not stored and takes the stored reports as received: agents that have exited are not
+needed.
+
+Schema changes only add tables (``CREATE TABLE IF NOT EXISTS``), so the files of older
+versions load: one without the end tables simply has no end stored.
 """
 
 from __future__ import annotations
@@ -42,6 +49,9 @@ class StateStore:
             CREATE TABLE IF NOT EXISTS members (agent INTEGER PRIMARY KEY, key TEXT NOT NULL);
             CREATE TABLE IF NOT EXISTS positions (
                 agent INTEGER PRIMARY KEY, state BLOB NOT NULL);
+            CREATE TABLE IF NOT EXISTS ends (
+                epoch INTEGER PRIMARY KEY, stops TEXT NOT NULL, lost TEXT NOT NULL);
+            CREATE TABLE IF NOT EXISTS reports (agent INTEGER PRIMARY KEY, message BLOB NOT NULL);
             """
         )
 
@@ -74,6 +84,7 @@ class StateStore:
             )
             self.db.execute("DELETE FROM uploads WHERE epoch < ?", (epoch,))
             self.db.execute("DELETE FROM cuts WHERE epoch < ?", (epoch,))
+            self.db.execute("DELETE FROM ends WHERE epoch < ?", (epoch,))
 
     def snapshot(self, n_states: int, n_actions: int) -> dict | None:
         row = self.db.execute(
@@ -144,6 +155,44 @@ class StateStore:
     def cut(self, epoch: int) -> dict[int, float] | None:
         row = self.db.execute("SELECT stops FROM cuts WHERE epoch = ?", (epoch,)).fetchone()
         return None if row is None else {int(k): v for k, v in json.loads(row[0]).items()}
+
+    # -- the end of the run --------------------------------------------------------------------
+    def save_end(self, epoch: int, stops: dict[int, float], lost: list[dict]) -> None:
+        """The run ends in ``epoch``: each live agent's final stop (what its Finish
+        carries) and the agents lost so far (the snapshot's list may be older)."""
+        self.db.execute("INSERT OR REPLACE INTO ends VALUES (?, ?, ?)",
+                        (epoch, json.dumps({str(k): v for k, v in stops.items()}),
+                         json.dumps(lost)))
+
+    def end(self, epoch: int) -> dict | None:
+        """``{"stops": {agent: stop}, "lost": [...]}`` if the run ended in ``epoch``."""
+        row = self.db.execute("SELECT stops, lost FROM ends WHERE epoch = ?",
+                              (epoch,)).fetchone()
+        if row is None:
+            return None
+        return {"stops": {int(k): v for k, v in json.loads(row[0]).items()},
+                "lost": json.loads(row[1])}
+
+    def save_report(self, report: msg.Report) -> bool:
+        """Persist an agent's final report; False if it was already stored."""
+        try:
+            self.db.execute("INSERT INTO reports VALUES (?, ?)",
+                            (report.agent, msg.encode(report)))
+        except sqlite3.IntegrityError:
+            return False
+        return True
+
+    def reports(self) -> list[msg.Report]:
+        """The acknowledged reports, by agent."""
+        rows = self.db.execute("SELECT message FROM reports ORDER BY agent").fetchall()
+        return [_report(row[0]) for row in rows]
+
+
+def _report(data: bytes) -> msg.Report:
+    message = msg.decode(data)
+    if not isinstance(message, msg.Report):
+        raise ValueError(f"the reports table holds a {type(message).__name__} message")
+    return message
 
 
 def _counts(data: bytes) -> msg.Counts:

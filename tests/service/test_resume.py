@@ -1,7 +1,9 @@
 """A restarted coordinator takes no answer to an event of the process before it: an agent's
 progress that answers an advance sent before the restart (a POST the kill cut off and the
 agent retries, or an event it read before the kill) is acknowledged and dropped, so the new
-coordinator pairs every answer with the window it asked about."""
+coordinator pairs every answer with the window it asked about. A coordinator restarted
+after the Finish events went out runs no window again: it takes the reports acknowledged
+before (their agents have exited) and sends the same Finish to the other agents."""
 
 from __future__ import annotations
 
@@ -20,6 +22,7 @@ import actorrl.service.remote as remote
 from actorrl.runtime import messages as msg
 from actorrl.runtime.transport.http import HttpAgentTransport
 from actorrl.service.server import CoordinatorService
+from actorrl.service.store import StateStore
 from actorrl.simulate import plan_run
 
 
@@ -219,3 +222,157 @@ async def test_a_restart_mid_epoch_with_a_slow_agent_is_exact(tmp_path, monkeypa
     assert [r.triggers for r in reports] == reference.triggers.tolist()
     np.testing.assert_allclose([r.regret for r in reports], reference.regret, rtol=0,
                                atol=1e-9)
+
+
+REPORTED = 2  # the coordinator dies when the third report arrives: two were acknowledged
+LATE = 3  # agent 3's Finish is lost on the way: it gets one from the restarted coordinator
+
+
+class DiesAmidReports(CoordinatorService):
+    """A coordinator that 'dies' (as under SIGKILL) after every Finish event went out and
+    ``REPORTED`` reports were acknowledged, when the next report arrives: that one is
+    never answered (its agent retries), and nothing changes from then on."""
+
+    def __init__(self, *args, **kwargs) -> None:
+        super().__init__(*args, **kwargs)
+        self.dead = asyncio.Event()
+        self.reported: list[int] = []  # the agents whose report was acknowledged
+
+    async def _hang(self) -> None:
+        await asyncio.Event().wait()
+
+    async def join(self, request: web.Request) -> web.Response:
+        if self.dead.is_set():
+            await self._hang()
+        return await super().join(request)
+
+    async def receive(self, request: web.Request) -> web.Response:
+        if self.dead.is_set():
+            await self._hang()
+        message = msgspec.json.decode(await request.read()).get("message", {})
+        report = message.get("type") == "Report"
+        if report and len(self.reported) == REPORTED:
+            self.dead.set()
+            assert self.task is not None
+            self.task.cancel()
+            await self._hang()
+        response = await super().receive(request)
+        if report:
+            self.reported.append(message["agent"])
+        return response
+
+
+def late_finish(restarted: asyncio.Event) -> type[HttpAgentTransport]:
+    """An agent transport with which agent ``LATE`` never gets the first coordinator's
+    Finish (the connection drops before it is read): it reads the events again from the
+    restarted coordinator."""
+
+    class LateFinish(HttpAgentTransport):
+        async def agent_inbox(self, agent: int) -> msg.AnyMessage:
+            while True:
+                before = self.last_seq
+                message = await super().agent_inbox(agent)
+                if self.agent != LATE or type(message) is not msg.Finish \
+                        or restarted.is_set():
+                    return message
+                await restarted.wait()
+                self.last_seq = before  # not seen: the socket dropped, read again
+
+    return LateFinish
+
+
+async def test_a_restart_after_the_finish_completes_the_run_without_its_reported_agents(
+        tmp_path, monkeypatch, reference):
+    """The coordinator is killed after the Finish events went out, with two reports
+    acknowledged (their agents have exited), a third on the wire and agent 3 not having
+    read its Finish. The restarted coordinator used to run the last epoch's windows again
+    and wait for the exited agents until the agent timeout declared them lost. Now it
+    runs no window: it takes the stored reports, sends the same Finish to the others, and
+    the run equals simulate."""
+    plan = plan_run(actorrl.envs.riverswim(6), agents=4, horizon=HORIZON, seed=0)
+    restarted = asyncio.Event()
+    monkeypatch.setattr(remote, "HttpAgentTransport", late_finish(restarted))
+    state = tmp_path / "state.sqlite"
+    first = DiesAmidReports(plan, TOKEN, state)
+    runner, port = await serve(first)
+    url = f"http://127.0.0.1:{port}"
+    async with aiohttp.ClientSession() as session:
+        agents = [asyncio.create_task(remote.run_agent(url, TOKEN, agent=i, retries=25,
+                                                       session=session))
+                  for i in range(4)]
+        await asyncio.wait_for(first.dead.wait(), 120)
+        await runner.cleanup()
+        second = CoordinatorService(plan, TOKEN, state, agent_timeout=20.0)
+        runner, _ = await serve(second, port)
+        # a wrong report for agent 3, answering the Finish of the first process, is refused
+        wrong = {"agent": LATE, "reply_to": 1, "message": {
+            "type": "Report", "agent": LATE, "steps": int(reference.steps[LATE]) - 1,
+            "triggers": 0, "wasted_steps": 0, "regret": [0.0] * len(plan.checkpoints),
+            "pseudo_regret": [0.0] * len(plan.checkpoints)}}
+        async with session.post(f"{url}/v1/report", json=wrong,
+                                headers=as_agent(second, LATE)) as response:
+            refused = response.status, await response.text()
+        restarted.set()
+        try:
+            done, _ = await asyncio.wait([*agents, asyncio.ensure_future(second.done.wait())],
+                                         timeout=120, return_when=asyncio.FIRST_EXCEPTION)
+            failed = [task.exception() for task in done if task.exception() is not None]
+            assert not failed, failed
+            await asyncio.wait_for(second.done.wait(), 60)
+            reports = await asyncio.wait_for(asyncio.gather(*agents), 60)
+        finally:
+            for task in agents:
+                task.cancel()
+            await runner.cleanup()
+    assert second.error is None, second.error
+    assert second.coordinator.log.lost == []
+    result = second.result
+    assert result is not None
+    assert [r.agent for r in second.coordinator.log.reports] == [0, 1, 2, 3]
+    assert result.sync_times.tolist() == reference.sync_times.tolist()
+    assert result.policies.tolist() == reference.policies.tolist()
+    assert result.steps.tolist() == reference.steps.tolist()
+    assert result.triggers.tolist() == reference.triggers.tolist()
+    np.testing.assert_allclose(result.regret, reference.regret, rtol=0, atol=1e-9)
+    assert [r.steps for r in reports] == reference.steps.tolist()
+    assert [r.triggers for r in reports] == reference.triggers.tolist()
+    np.testing.assert_allclose([r.regret for r in reports], reference.regret, rtol=0,
+                               atol=1e-9)
+    assert refused[0] == 409 and "steps by the end of the run" in refused[1], refused
+    # no window ran again: the restarted coordinator sent a Finish (the same stops) to the
+    # agents without an acknowledged report, and nothing else that asks for an answer
+    asked = {agent: [g.kind for g in second.grants.events[agent].values()]
+             for agent in range(4)}
+    assert len(first.reported) == REPORTED and LATE not in first.reported
+    assert asked == {agent: [] if agent in first.reported else [msg.Finish]
+                     for agent in range(4)}, asked
+    # nothing acknowledged is lost: every report and the last snapshot are in the file
+    store = StateStore(state)
+    try:
+        assert store.reports() == sorted(reports, key=lambda r: r.agent)
+        assert store.snapshot(6, 2)["total"] == reference.sync_samples[-1]
+    finally:
+        store.close()
+
+
+def test_a_state_file_without_the_end_tables_loads(tmp_path):
+    """A state file of an earlier version (no ``ends`` or ``reports`` table) loads: it has
+    no end stored, and a coordinator restarted on it resumes its snapshot as before."""
+    state = tmp_path / "state.sqlite"
+    plan = small_plan(agents=2)
+    store = StateStore(state)
+    store.save_snapshot(3, 0, np.zeros((6, 2, 6), dtype=np.int64), np.zeros((6, 2)),
+                        {"times": [0.0, 1.0, 2.0, 3.0], "samples": [0] * 4,
+                         "policies": [[0] * 6] * 4, "evi_iterations": [1] * 4, "lost": [],
+                         "everyone": [0, 1]})
+    store.db.execute("DROP TABLE ends")
+    store.db.execute("DROP TABLE reports")
+    store.close()
+    service = CoordinatorService(plan, TOKEN, state)
+    assert service.store is not None
+    try:
+        assert service.resume is not None and service.resume["epoch"] == 3
+        assert service.resume["end"] is None and service.resume["reports"] == []
+        assert service.store.reports() == [] and service.store.end(3) is None
+    finally:
+        service.store.close()
