@@ -78,6 +78,8 @@ class Coordinator(PooledSamples):
         self.on_cut: Callable[[int, dict[int, float]], None] | None = None
         # called with the epoch and the final stops before the Finish events go out
         self.on_finish: Callable[[int, dict[int, float]], None] | None = None
+        # called with the list of lost agents each time agents are declared lost
+        self.on_lose: Callable[[list[dict]], None] | None = None
         self.grid = grid
         self.horizon = horizon
         self.horizon_ticks = grid.ticks(horizon)  # the horizon T in ticks
@@ -103,7 +105,8 @@ class Coordinator(PooledSamples):
 
         ``resume`` (a snapshot of a previous coordinator of the same run, its acknowledged
         uploads of the current epoch and that epoch's cut if decided, or the end of the run
-        and the acknowledged reports if it had ended) continues that run.
+        and the acknowledged reports if it had ended, and the agents declared lost since
+        the snapshot) continues that run.
         """
         if resume is None:
             await self._synchronize(0.0)
@@ -186,29 +189,41 @@ class Coordinator(PooledSamples):
         self.log.policies = [np.array(p, dtype=self.policy_dtype) for p in log["policies"]]
         self.log.evi_iterations = list(log["evi_iterations"])
         self.log.lost = list(log["lost"])
+        # mod-UCRL2's triggers so far (a snapshot of an older version has none: zeros)
+        self.server_triggers = list(log.get("server_triggers", self.server_triggers))
+        fleet = self._fleet()  # what the snapshot's policy was announced with
+        end = state.get("end")
+        # Agents declared lost after the snapshot (each loss is stored when declared) stay
+        # lost. The lists are the same growing list at different moments: the longest is
+        # the latest.
+        lost = max(log["lost"], state.get("lost") or [], end["lost"] if end else [], key=len)
+        self.log.lost = list(lost)
+        gone = {entry["agent"] for entry in lost}
+        self.everyone = [i for i in self.everyone if i not in gone]
+        if not self.everyone:
+            raise RuntimeError("every agent was lost: the run cannot go on")
         grid = self.grid
         times = [grid.ticks(t) for t in self.log.times[-2:]]
         start = times[-1]
         length = (max(times[-1] - times[-2], grid.min_window) if len(times) > 1
                   else grid.ticks(1.0))
-        end = state.get("end")
         if end is not None:
             # The run had ended: no window runs again. The agents whose report was
             # acknowledged may have exited; the others get the same Finish again.
             stops = end["stops"]
             self.everyone = [i for i in self.everyone if i in stops]
-            self.log.lost = list(end["lost"])
-            await self._announce(self.log.times[-1])
+            await self._announce(self.log.times[-1], fleet)
             await self._end(stops, [r for r in state.get("reports", ())
                                     if r.agent in self.everyone])
             return None
-        await self._announce(self.log.times[-1])
+        await self._announce(self.log.times[-1], fleet)
         cut = state.get("cut")
         if cut is None:
             return start, length
         stops = {i: grid.ticks(stop) for i, stop in cut.items()}
         # The cut was decided: the uploads acknowledged before the restart count, the others
-        # are asked for again, then this epoch's sync happens as it would have.
+        # are asked for again (not of the agents lost since), then this epoch's sync happens
+        # as it would have, at the latest stop of the cut.
         uploaded = {counts.agent for counts in state["uploads"]}
         for counts in state["uploads"]:
             self._add(counts)
@@ -216,7 +231,7 @@ class Coordinator(PooledSamples):
         await self._pause(stops, missing)
         for counts in await self._gather(missing, msg.Counts):
             self._add(counts)
-        end = max(stops[i] for i in self.everyone)
+        end = max(stops.values())
         await self._synchronize(end)
         return end, max(end - start, grid.min_window)
 
@@ -258,6 +273,8 @@ class Coordinator(PooledSamples):
         for i in sorted(agents):
             self.everyone.remove(i)
             self.log.lost.append({"agent": i, "epoch": self.epoch})
+        if self.on_lose is not None:
+            self.on_lose(self.log.lost)
         if not self.everyone:
             raise RuntimeError("every agent was lost: the run cannot go on")
 
@@ -348,12 +365,15 @@ class Coordinator(PooledSamples):
         self.log.evi_iterations.append(iterations)
         if self.on_sync is not None:
             self.on_sync(self)
-        await self._announce(time)
+        await self._announce(time, self._fleet())
 
-    async def _announce(self, time: float) -> None:
+    def _fleet(self) -> int | None:
+        """The fleet's size a policy announces (None while no agent was lost)."""
+        return len(self.everyone) if self.log.lost else None
+
+    async def _announce(self, time: float, fleet: int | None) -> None:
         announcement = msg.Policy(self.epoch, time, self.log.policies[-1],
-                                  self.counts.visits.copy(),
-                                  len(self.everyone) if self.log.lost else None)
+                                  self.counts.visits.copy(), fleet)
         await self.transport.broadcast(self.everyone, announcement)
 
     def durable_log(self) -> dict:
@@ -361,4 +381,5 @@ class Coordinator(PooledSamples):
         return {"times": self.log.times, "samples": self.log.samples,
                 "policies": [p.tolist() for p in self.log.policies],
                 "evi_iterations": [int(i) for i in self.log.evi_iterations],
-                "lost": self.log.lost, "everyone": self.everyone}
+                "lost": self.log.lost, "everyone": self.everyone,
+                "server_triggers": [int(n) for n in self.server_triggers]}

@@ -264,6 +264,12 @@ def check_against_run(message: msg.AgentMessage, plan: RunPlan, context: Context
                            f"a {type(message).__name__} of epoch {epoch}")
     upper = plan.horizon if grant is None else grant.until
     exact = grant is not None and context.grants.exact(epoch)
+    final = (context.grants.final_stop(agent, context.reply_to)
+             if isinstance(message, msg.SyncRequest) else None)
+    if final is not None:
+        # It answers a Finish (of this process, or of an earlier one once the run had
+        # ended): the agent's kept trigger lies by its final stop, whatever the epoch.
+        upper, exact = final, True
     if isinstance(message, msg.Counts):
         previous = 0.0 if epoch == 0 else context.grants.cut(agent, epoch - 1)
         if grant is not None and previous is not None:

@@ -18,7 +18,8 @@ acknowledged and the coordinator's state at every sync, so a killed coordinator 
 on the same file resumes and loses no acknowledged sample; at the end of the run the final
 stops are persisted before the Finish events go out and each report before it is
 acknowledged, so a coordinator restarted then sends the same Finish to the agents it has
-no report of and needs nothing from those that have exited.
+no report of and needs nothing from those that have exited. An agent declared lost is
+stored as lost at once: a restarted coordinator does not take it back.
 """
 
 from __future__ import annotations
@@ -94,6 +95,8 @@ class CoordinatorService:
         self.coordinator.on_cut = self._cut
         self.coordinator.on_sync = self._synced
         self.coordinator.on_finish = self._finishing
+        self.coordinator.on_lose = self._lost
+        self.lost_before: set[int] = set()  # declared lost before a restart
         if self.store is not None:
             self._load(self.store)
         stored: list[msg.Report] = self.resume["reports"] if self.resume is not None else []
@@ -124,7 +127,11 @@ class CoordinatorService:
             snapshot["cut"] = store.cut(snapshot["epoch"])
             snapshot["end"] = store.end(snapshot["epoch"])
             snapshot["reports"] = store.reports() if snapshot["end"] is not None else []
+            snapshot["lost"] = store.lost()
             self.resume = snapshot
+            end = snapshot["end"]
+            self.lost_before = {entry["agent"] for entry in [
+                *snapshot["log"]["lost"], *snapshot["lost"], *(end["lost"] if end else [])]}
 
     def _cut(self, epoch: int, stops: dict[int, float]) -> None:
         self._cut_at = time.perf_counter()
@@ -137,6 +144,11 @@ class CoordinatorService:
         """The run ends in ``epoch`` with these stops: stored before the Finish events."""
         if self.store is not None:
             self.store.save_end(epoch, stops, self.coordinator.log.lost)
+
+    def _lost(self, lost: list[dict]) -> None:
+        """Agents were declared lost: stored at once (a restart keeps them lost)."""
+        if self.store is not None:
+            self.store.save_lost(lost)
 
     def _synced(self, coordinator) -> None:
         if self.store is not None:
@@ -494,7 +506,8 @@ class CoordinatorService:
         return agent, after
 
     def _refuse_lost(self, agent: int) -> None:
-        if any(entry["agent"] == agent for entry in self.coordinator.log.lost):
+        if agent in self.lost_before or any(entry["agent"] == agent
+                                            for entry in self.coordinator.log.lost):
             raise api.Invalid(409, f"agent {agent} was declared lost (silent for longer than "
                                    "the agent timeout); the fleet went on without it")
 

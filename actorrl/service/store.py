@@ -1,17 +1,21 @@
 """The coordinator's durable state in SQLite: the fleet's members from their first join, a
 snapshot at every sync, each acknowledged upload (with the agent's position after it)
-before its acknowledgement, each epoch's cut once decided, and at the end of the run its
-final stops (before the Finish events go out) and each report before its acknowledgement.
+before its acknowledgement, each epoch's cut once decided, the agents declared lost when
+they are, and at the end of the run its final stops (before the Finish events go out) and
+each report before its acknowledgement.
 
 A coordinator killed at any moment and restarted on the same file resumes from the last
 snapshot with every acknowledged upload: no acknowledged sample is lost, every member
-keeps its slot, and a lost agent's replacement starts from its last acknowledged upload.
+keeps its slot, a lost agent's replacement starts from its last acknowledged upload, and
+an agent declared lost stays lost.
 Killed at the end of the run, it sends the same Finish to the agents whose report it has
 not stored and takes the stored reports as received: agents that have exited are not
 needed.
 
-Schema changes only add tables (``CREATE TABLE IF NOT EXISTS``), so the files of older
-versions load: one without the end tables simply has no end stored.
+Schema changes only add tables (``CREATE TABLE IF NOT EXISTS``), meta keys or optional
+keys of the snapshot's log, so the files of older versions load: one without the end
+tables simply has no end stored, one without the ``lost`` meta key no loss since its last
+snapshot, one whose log has no ``server_triggers`` no mod-UCRL2 trigger before it.
 """
 
 from __future__ import annotations
@@ -70,6 +74,15 @@ class StateStore:
 
     def put(self, key: str, value: str) -> None:
         self.db.execute("INSERT OR REPLACE INTO meta VALUES (?, ?)", (key, value))
+
+    # -- losses --------------------------------------------------------------------------------
+    def save_lost(self, lost: list[dict]) -> None:
+        """Every agent declared lost so far (``{"agent", "epoch"}`` entries, in order): the
+        snapshot's list may be older."""
+        self.put("lost", json.dumps(lost))
+
+    def lost(self) -> list[dict]:
+        return json.loads(self.get("lost", "[]"))
 
     # -- snapshot ------------------------------------------------------------------------------
     def save_snapshot(self, epoch: int, total: int, transitions: np.ndarray,
