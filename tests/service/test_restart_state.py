@@ -15,7 +15,7 @@ import aiohttp
 import msgspec
 import numpy as np
 import pytest
-from aiohttp import web
+from restart_support import Dies, run_fleet, serve
 from service_support import AUTH, TOKEN, as_agent
 
 import actorrl
@@ -27,102 +27,6 @@ from actorrl.simulate import plan_run
 
 HORIZON = 300
 AGENTS = 4
-
-
-async def serve(service: CoordinatorService, port: int = 0) -> tuple[web.AppRunner, int]:
-    runner = web.AppRunner(service.app(), access_log=None, shutdown_timeout=0.5)
-    await runner.setup()
-    site = web.TCPSite(runner, "127.0.0.1", port)
-    await site.start()
-    return runner, runner.addresses[0][1]
-
-
-class Dies(CoordinatorService):
-    """A coordinator that 'dies' (as under SIGKILL) when ``kill(self, message)`` is true
-    of a posted message, or right after it saved the cut of epoch ``cut_epoch``: it stops
-    at once, and no request is answered or changes anything from then on."""
-
-    def __init__(self, *args, kill=None, cut_epoch: int | None = None, **kwargs) -> None:
-        super().__init__(*args, **kwargs)
-        self.dead = asyncio.Event()
-        self.kill = kill
-        self.cut_epoch = cut_epoch
-
-    async def _hang(self) -> None:
-        await asyncio.Event().wait()
-
-    def _die(self) -> None:
-        self.dead.set()
-        assert self.task is not None
-        self.task.cancel()  # the coordinator does nothing more
-
-    def _cut(self, epoch: int, stops: dict[int, float]) -> None:
-        super()._cut(epoch, stops)
-        if epoch == self.cut_epoch:
-            self.dead.set()
-            raise asyncio.CancelledError  # no pause goes out
-
-    async def join(self, request: web.Request) -> web.Response:
-        if self.dead.is_set():
-            await self._hang()
-        return await super().join(request)
-
-    async def receive(self, request: web.Request) -> web.Response:
-        if self.dead.is_set():
-            await self._hang()
-        message = msgspec.json.decode(await request.read()).get("message", {})
-        if self.kill is not None and self.kill(self, message):
-            self._die()
-            await self._hang()
-        return await super().receive(request)
-
-
-async def run_fleet(plan, first: CoordinatorService, second_of, *, victim=None,
-                    victim_gone: asyncio.Event | None = None):
-    """Serve ``first`` to a fleet of real agent clients; once it is dead, serve
-    ``second_of()`` on the same port; returns ``(second, reports)`` (None for ``victim``,
-    an agent that goes silent: its client is cancelled at the end). With no ``dead``
-    attribute, ``first`` runs the whole run uninterrupted."""
-    runner, port = await serve(first)
-    url = f"http://127.0.0.1:{port}"
-    service = first
-    async with aiohttp.ClientSession() as session:
-        agents = [asyncio.create_task(remote.run_agent(url, TOKEN, agent=i, retries=25,
-                                                       session=session))
-                  for i in range(AGENTS)]
-        fleet = [task for i, task in enumerate(agents) if i != victim]
-        try:
-            if hasattr(first, "dead"):
-                await asyncio.wait_for(first.dead.wait(), 120)
-                await runner.cleanup()
-                service = second_of()
-                runner, _ = await serve(service, port)
-                await service.started(session, url)
-            pending = {*fleet, asyncio.ensure_future(service.done.wait())}
-            while not service.done.is_set():  # fail as soon as anything fails
-                done, pending = await asyncio.wait(pending, timeout=120,
-                                                   return_when=asyncio.FIRST_COMPLETED)
-                assert done, "the run did not end within 120 s"
-                failed = [task.exception() for task in done if task.exception() is not None]
-                assert not failed, failed
-            assert service.error is None, repr(service.error)
-            reports = await asyncio.wait_for(asyncio.gather(*fleet), 60)
-        finally:
-            for task in agents:
-                task.cancel()
-            await runner.cleanup()
-    assert service.error is None, repr(service.error)
-    reports = list(reports)
-    if victim is not None:
-        reports.insert(victim, None)
-    return service, reports
-
-
-class Restarted(CoordinatorService):
-    """The second process; ``started`` is a hook the test can use once it serves."""
-
-    async def started(self, session, url) -> None:
-        pass
 
 
 # -- 1. mod-UCRL2's server triggers ---------------------------------------------------------
@@ -148,7 +52,7 @@ async def test_mod_ucrl2_server_triggers_survive_a_restart(tmp_path, mod_referen
         return message.get("type") == "Progress" and message.get("epoch") == MOD_KILL_EPOCH
 
     first = Dies(plan, TOKEN, state, kill=kill)
-    second, reports = await run_fleet(plan, first, lambda: Restarted(plan, TOKEN, state))
+    second, reports = await run_fleet(first, lambda: CoordinatorService(plan, TOKEN, state))
     assert second.resume is not None and second.resume["epoch"] == MOD_KILL_EPOCH
     result = second.result
     assert result is not None
@@ -190,7 +94,7 @@ def lost_reference():
         with pytest.MonkeyPatch.context() as patch:
             patch.setattr(remote, "HttpAgentTransport", silent_victim(asyncio.Event()))
             service = CoordinatorService(plan, TOKEN, agent_timeout=FIRST_TIMEOUT)
-            return await run_fleet(plan, service, None, victim=VICTIM)
+            return await run_fleet(service, None, victim=VICTIM)
 
     service, reports = asyncio.run(run())
     assert service.coordinator.log.lost == [{"agent": VICTIM, "epoch": LOST_EPOCH}]
@@ -223,15 +127,15 @@ async def test_an_agent_lost_since_the_last_snapshot_stays_lost(tmp_path, monkey
         first = Dies(plan, TOKEN, state, agent_timeout=FIRST_TIMEOUT, cut_epoch=LOST_EPOCH)
     refused: list = []
 
-    class Second(Restarted):
-        async def started(self, session, url) -> None:
-            # the victim's process comes back with its key: the fleet went on without it
-            async with session.post(f"{url}/v1/join", json={"agent": VICTIM},
-                                    headers=as_agent(self, VICTIM)) as response:
-                refused.append((response.status, await response.text()))
+    async def rejoin(second, session, url) -> None:
+        # the victim's process comes back with its key: the fleet went on without it
+        async with session.post(f"{url}/v1/join", json={"agent": VICTIM},
+                                headers=as_agent(second, VICTIM)) as response:
+            refused.append((response.status, await response.text()))
 
     second, reports = await run_fleet(
-        plan, first, lambda: Second(plan, TOKEN, state, agent_timeout=PATIENT), victim=VICTIM)
+        first, lambda: CoordinatorService(plan, TOKEN, state, agent_timeout=PATIENT),
+        victim=VICTIM, started=rejoin)
     assert first.coordinator.log.lost == [{"agent": VICTIM, "epoch": LOST_EPOCH}]
     assert first.coordinator.epoch == LOST_EPOCH  # killed before the epoch's sync
     assert second.resume is not None and second.resume["epoch"] == LOST_EPOCH

@@ -11,10 +11,9 @@ import asyncio
 import contextlib
 
 import aiohttp
-import msgspec
 import numpy as np
 import pytest
-from aiohttp import web
+from restart_support import Dies, run_fleet, serve
 from service_support import AUTH, TOKEN, as_agent, small_plan
 
 import actorrl
@@ -24,14 +23,6 @@ from actorrl.runtime.transport.http import HttpAgentTransport
 from actorrl.service.server import CoordinatorService
 from actorrl.service.store import StateStore
 from actorrl.simulate import plan_run
-
-
-async def serve(service: CoordinatorService, port: int = 0) -> tuple[web.AppRunner, int]:
-    runner = web.AppRunner(service.app(), access_log=None, shutdown_timeout=0.5)
-    await runner.setup()
-    site = web.TCPSite(runner, "127.0.0.1", port)
-    await site.start()
-    return runner, runner.addresses[0][1]
 
 
 async def events(session, url, service, agent, after=0):
@@ -113,34 +104,10 @@ VICTIM = 0  # agent 0's trigger (t = 159); agents 1 and 2 trigger later in that 
 HORIZON = 300
 
 
-class Killed(CoordinatorService):
-    """A coordinator that 'dies' (as under SIGKILL) when agent ``VICTIM`` posts its first
-    progress of ``KILL_EPOCH``: the coordinator stops at once, and no request is answered
-    or changes anything from then on (the agents see their connections drop at cleanup)."""
-
-    def __init__(self, *args, **kwargs) -> None:
-        super().__init__(*args, **kwargs)
-        self.dead = asyncio.Event()
-
-    async def _hang(self) -> None:
-        await asyncio.Event().wait()
-
-    async def join(self, request: web.Request) -> web.Response:
-        if self.dead.is_set():
-            await self._hang()
-        return await super().join(request)
-
-    async def receive(self, request: web.Request) -> web.Response:
-        if self.dead.is_set():
-            await self._hang()
-        message = msgspec.json.decode(await request.read()).get("message", {})
-        if (message.get("type") == "Progress" and message.get("agent") == VICTIM
-                and message.get("epoch") == KILL_EPOCH):
-            self.dead.set()
-            assert self.task is not None
-            self.task.cancel()  # the coordinator does nothing more
-            await self._hang()
-        return await super().receive(request)
+def killed_at_the_victims_progress(service: Dies, message: dict) -> bool:
+    """Dies when agent ``VICTIM`` posts its first progress of ``KILL_EPOCH``."""
+    return (message.get("type") == "Progress" and message.get("agent") == VICTIM
+            and message.get("epoch") == KILL_EPOCH)
 
 
 def slow_victim() -> type[HttpAgentTransport]:
@@ -189,30 +156,10 @@ async def test_a_restart_mid_epoch_with_a_slow_agent_is_exact(tmp_path, monkeypa
     assert reference.sync_times[KILL_EPOCH:KILL_EPOCH + 2].tolist() == [140.0, 159.0]
     monkeypatch.setattr(remote, "HttpAgentTransport", slow_victim())
     state = tmp_path / "state.sqlite"
-    first = Killed(plan, TOKEN, state)
-    runner, port = await serve(first)
-    url = f"http://127.0.0.1:{port}"
-    async with aiohttp.ClientSession() as session:
-        agents = [asyncio.create_task(remote.run_agent(url, TOKEN, agent=i, retries=25,
-                                                       session=session))
-                  for i in range(4)]
-        await asyncio.wait_for(first.dead.wait(), 120)
-        await runner.cleanup()
-        second = CoordinatorService(plan, TOKEN, state)
-        assert second.resume is not None and second.resume["epoch"] == KILL_EPOCH
-        assert second.resume["cut"] is None  # killed before the epoch's cut
-        runner, _ = await serve(second, port)
-        try:
-            done, _ = await asyncio.wait([*agents, asyncio.ensure_future(second.done.wait())],
-                                         timeout=120, return_when=asyncio.FIRST_EXCEPTION)
-            failed = [task.exception() for task in done if task.exception() is not None]
-            assert not failed, failed
-            await asyncio.wait_for(second.done.wait(), 60)
-            reports = await asyncio.wait_for(asyncio.gather(*agents), 60)
-        finally:
-            for task in agents:
-                task.cancel()
-            await runner.cleanup()
+    first = Dies(plan, TOKEN, state, kill=killed_at_the_victims_progress)
+    second, reports = await run_fleet(first, lambda: CoordinatorService(plan, TOKEN, state))
+    assert second.resume is not None and second.resume["epoch"] == KILL_EPOCH
+    assert second.resume["cut"] is None  # killed before the epoch's cut
     assert second.error is None, second.error
     result = second.result
     assert result is not None
@@ -228,38 +175,14 @@ REPORTED = 2  # the coordinator dies when the third report arrives: two were ack
 LATE = 3  # agent 3's Finish is lost on the way: it gets one from the restarted coordinator
 
 
-class DiesAmidReports(CoordinatorService):
-    """A coordinator that 'dies' (as under SIGKILL) after every Finish event went out and
-    ``REPORTED`` reports were acknowledged, when the next report arrives: that one is
-    never answered (its agent retries), and nothing changes from then on."""
+def reported(service: Dies) -> list[int]:
+    """The agents whose report ``service`` answered."""
+    return [m["agent"] for m in service.answered if m.get("type") == "Report"]
 
-    def __init__(self, *args, **kwargs) -> None:
-        super().__init__(*args, **kwargs)
-        self.dead = asyncio.Event()
-        self.reported: list[int] = []  # the agents whose report was acknowledged
 
-    async def _hang(self) -> None:
-        await asyncio.Event().wait()
-
-    async def join(self, request: web.Request) -> web.Response:
-        if self.dead.is_set():
-            await self._hang()
-        return await super().join(request)
-
-    async def receive(self, request: web.Request) -> web.Response:
-        if self.dead.is_set():
-            await self._hang()
-        message = msgspec.json.decode(await request.read()).get("message", {})
-        report = message.get("type") == "Report"
-        if report and len(self.reported) == REPORTED:
-            self.dead.set()
-            assert self.task is not None
-            self.task.cancel()
-            await self._hang()
-        response = await super().receive(request)
-        if report:
-            self.reported.append(message["agent"])
-        return response
+def killed_amid_reports(service: Dies, message: dict) -> bool:
+    """Dies when a report arrives after ``REPORTED`` were answered (every Finish is out)."""
+    return message.get("type") == "Report" and len(reported(service)) == REPORTED
 
 
 def late_finish(restarted: asyncio.Event) -> type[HttpAgentTransport]:
@@ -293,17 +216,10 @@ async def test_a_restart_after_the_finish_completes_the_run_without_its_reported
     restarted = asyncio.Event()
     monkeypatch.setattr(remote, "HttpAgentTransport", late_finish(restarted))
     state = tmp_path / "state.sqlite"
-    first = DiesAmidReports(plan, TOKEN, state)
-    runner, port = await serve(first)
-    url = f"http://127.0.0.1:{port}"
-    async with aiohttp.ClientSession() as session:
-        agents = [asyncio.create_task(remote.run_agent(url, TOKEN, agent=i, retries=25,
-                                                       session=session))
-                  for i in range(4)]
-        await asyncio.wait_for(first.dead.wait(), 120)
-        await runner.cleanup()
-        second = CoordinatorService(plan, TOKEN, state, agent_timeout=20.0)
-        runner, _ = await serve(second, port)
+    first = Dies(plan, TOKEN, state, kill=killed_amid_reports)
+    refused: list = []
+
+    async def post_a_wrong_report(second, session, url) -> None:
         # a wrong report for agent 3, answering the Finish of the first process, is refused
         wrong = {"agent": LATE, "reply_to": 1, "message": {
             "type": "Report", "agent": LATE, "steps": int(reference.steps[LATE]) - 1,
@@ -311,19 +227,12 @@ async def test_a_restart_after_the_finish_completes_the_run_without_its_reported
             "pseudo_regret": [0.0] * len(plan.checkpoints)}}
         async with session.post(f"{url}/v1/report", json=wrong,
                                 headers=as_agent(second, LATE)) as response:
-            refused = response.status, await response.text()
+            refused.extend([response.status, await response.text()])
         restarted.set()
-        try:
-            done, _ = await asyncio.wait([*agents, asyncio.ensure_future(second.done.wait())],
-                                         timeout=120, return_when=asyncio.FIRST_EXCEPTION)
-            failed = [task.exception() for task in done if task.exception() is not None]
-            assert not failed, failed
-            await asyncio.wait_for(second.done.wait(), 60)
-            reports = await asyncio.wait_for(asyncio.gather(*agents), 60)
-        finally:
-            for task in agents:
-                task.cancel()
-            await runner.cleanup()
+
+    second, reports = await run_fleet(
+        first, lambda: CoordinatorService(plan, TOKEN, state, agent_timeout=20.0),
+        started=post_a_wrong_report)
     assert second.error is None, second.error
     assert second.coordinator.log.lost == []
     result = second.result
@@ -343,8 +252,8 @@ async def test_a_restart_after_the_finish_completes_the_run_without_its_reported
     # agents without an acknowledged report, and nothing else that asks for an answer
     asked = {agent: [g.kind for g in second.grants.events[agent].values()]
              for agent in range(4)}
-    assert len(first.reported) == REPORTED and LATE not in first.reported
-    assert asked == {agent: [] if agent in first.reported else [msg.Finish]
+    assert len(reported(first)) == REPORTED and LATE not in reported(first)
+    assert asked == {agent: [] if agent in reported(first) else [msg.Finish]
                      for agent in range(4)}, asked
     # nothing acknowledged is lost: every report and the last snapshot are in the file
     store = StateStore(state)
