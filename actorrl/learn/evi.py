@@ -214,7 +214,7 @@ def _iterate(
                 else:
                     v = _expected_value(p_hat[s, a], u)
                 q = r_tilde[s, a] + v
-                if a == 0 or q > best_value + TIE_TOLERANCE * (1.0 + abs(best_value)):
+                if a == 0 or _improves(q, best_value):
                     best_value = q
                     best_action = a
             u_next[s] = best_value
@@ -222,6 +222,13 @@ def _iterate(
         if _shift_and_converged(u, u_next, eps):
             return policy, it, u
     return policy, -max_iter, u
+
+
+@nb.njit(cache=True, inline="always")
+def _improves(q: float, best: float) -> bool:
+    """Whether an action's value ``q`` beats the best so far by more than the tie
+    tolerance (the tie rule of every EVI loop: ties keep the lower action index)."""
+    return q > best + TIE_TOLERANCE * (1.0 + abs(best))
 
 
 @nb.njit(cache=True, inline="always")

@@ -21,7 +21,7 @@ import math
 import numba as nb
 import numpy as np
 
-from actorrl.learn.evi import COVERS_SIMPLEX, TIE_TOLERANCE, _shift_and_converged
+from actorrl.learn.evi import COVERS_SIMPLEX, _improves, _shift_and_converged
 
 
 @nb.njit(cache=True)
@@ -220,7 +220,7 @@ def sparse_extended_value_iteration(
                             excess -= take
                             last = pick_rank
                 q = r_tilde[s, a] + value
-                if a == 0 or q > best_value + TIE_TOLERANCE * (1.0 + abs(best_value)):
+                if a == 0 or _improves(q, best_value):
                     best_value = q
                     best_action = a
             u_next[s] = best_value

@@ -20,7 +20,7 @@ from __future__ import annotations
 import numba as nb
 import numpy as np
 
-from actorrl.learn.evi import TIE_TOLERANCE, _shift_and_converged
+from actorrl.learn.evi import _improves, _shift_and_converged
 
 
 @nb.njit(cache=True)
@@ -75,7 +75,7 @@ def sparse_box_iteration(
                 for j in range(lo, hi):
                     slot[next_states[j]] = -1
                 q = r_tilde[s, a] + value
-                if a == 0 or q > best_value + TIE_TOLERANCE * (1.0 + abs(best_value)):
+                if a == 0 or _improves(q, best_value):
                     best_value = q
                     best_action = a
             u_next[s] = best_value

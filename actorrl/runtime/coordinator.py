@@ -47,6 +47,15 @@ class SyncLog:
     lost: list[dict] = field(default_factory=list)
 
 
+def lost_so_far(state: dict) -> list[dict]:
+    """Every agent declared lost in a coordinator's durable state: its snapshot's list,
+    the losses stored since (``lost``) and the end's list (``end``) are the same growing
+    list at different moments, so the longest is the latest."""
+    end = state.get("end")
+    return max(state["log"]["lost"], state.get("lost") or [], end["lost"] if end else [],
+               key=len)
+
+
 class Coordinator(PooledSamples):
     """Runs the synchronisations of dist-UCRL, the periodic baseline or (``interleaved``)
     mod-UCRL2's server for ``agents`` agents."""
@@ -194,9 +203,8 @@ class Coordinator(PooledSamples):
         fleet = self._fleet()  # what the snapshot's policy was announced with
         end = state.get("end")
         # Agents declared lost after the snapshot (each loss is stored when declared) stay
-        # lost. The lists are the same growing list at different moments: the longest is
-        # the latest.
-        lost = max(log["lost"], state.get("lost") or [], end["lost"] if end else [], key=len)
+        # lost.
+        lost = lost_so_far(state)
         self.log.lost = list(lost)
         gone = {entry["agent"] for entry in lost}
         self.everyone = [i for i in self.everyone if i not in gone]

@@ -38,6 +38,7 @@ import msgspec
 from aiohttp import WSMsgType, web
 
 from actorrl.runtime import messages as msg
+from actorrl.runtime.coordinator import lost_so_far
 from actorrl.runtime.plan import RunPlan
 from actorrl.runtime.transport.base import Accounting
 from actorrl.runtime.transport.http import Envelope, HttpServerTransport
@@ -129,9 +130,7 @@ class CoordinatorService:
             snapshot["reports"] = store.reports() if snapshot["end"] is not None else []
             snapshot["lost"] = store.lost()
             self.resume = snapshot
-            end = snapshot["end"]
-            self.lost_before = {entry["agent"] for entry in [
-                *snapshot["log"]["lost"], *snapshot["lost"], *(end["lost"] if end else [])]}
+            self.lost_before = {entry["agent"] for entry in lost_so_far(snapshot)}
 
     def _cut(self, epoch: int, stops: dict[int, float]) -> None:
         self._cut_at = time.perf_counter()
