@@ -47,11 +47,13 @@ def test_kl_maximisation_matches_the_dual(problem):
 
 @settings(max_examples=40, deadline=None)
 @given(kl_problems(max_states=3))
+# a ball too small to hold a grid point: p itself is the feasible candidate
+@example((np.array([0.05, 0.95]), 1e-4, np.array([0.0, 0.0])))
 def test_kl_maximisation_beats_an_optimiser_and_a_simplex_grid(problem):
     p, eps, u = problem
     value = kl_value(p, eps, u)
     grid = 150
-    best = -math.inf
+    best = float(p @ u)  # p is in its own ball (a small ball may hold no grid point)
     for i, j in itertools.product(range(grid + 1), repeat=2):
         if i + j <= grid:
             q = np.zeros(len(u))
