@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from actorrl.kernels import chunk
+from actorrl.kernels import chunk, core
 from actorrl.kernels.step import initial_state, sampling_table, step_table
 from actorrl.runtime import messages as msg
 from actorrl.runtime.clock import TimeGrid, VirtualClock, WallClock
@@ -77,8 +77,7 @@ class AgentCore:
         self.seed = seed
         self.env = env
         self.grid = grid
-        self.trigger_scale = int(trigger_scale)
-        self.trigger_share = int(trigger_share)
+        self.trigger = np.array([trigger_scale, trigger_share], dtype=np.int64)
         # the paper's rule, whose scale is the fleet's size
         self.fleet_trigger = fleet_trigger and trigger_share == 1 and trigger_scale > 0
         self.report_steps = report_steps  # mod-UCRL2: the server checks every step
@@ -104,16 +103,54 @@ class AgentCore:
         self.trigger_time: float | None = None
         self.triggers = 0
         self.wasted_steps = 0
+        self._bind()
+
+    def _bind(self) -> None:
+        """Put the agent's tables in one compiled struct and take the kernels' compiled
+        entries for it (again after a table is replaced)."""
+        env = self.env
+        self.tables = core.tables(
+            offsets=env.offsets, next_states=env.next_states, cdf=env.cdf,
+            mean_rewards=env.mean_rewards, bernoulli=env.bernoulli, gain=env.gain,
+            policy=self.policy, epoch_start=self.epoch_start, epoch_visits=self.epoch_visits,
+            trigger=self.trigger, ints=self.ints, floats=self.floats,
+            states_buffer=self.states_buffer, times_buffer=self.times_buffer,
+            transitions=self.delta_transitions, reward_sums=self.delta_rewards,
+            touched=self.touched, checkpoints=self.checkpoints, progress=self.progress_log,
+            regret=self.regret, pseudo_regret=self.pseudo_regret)
+        self._advance = core.entry(core.advance, self.tables, 0.0, 0.0)
+        self._cut = core.entry(core.cut, self.tables, 0.0)
+        self._cut_and_take = core.entry(core.cut_and_take, self.tables, 0.0)
+        self._begin = core.entry(core.begin_epoch, self.tables, self.policy,
+                                 self.epoch_start)
+
+    @property
+    def trigger_scale(self) -> int:
+        """The trigger's scale (``M`` for the paper's rule; 0: never triggers)."""
+        return int(self.trigger[0])
+
+    @trigger_scale.setter
+    def trigger_scale(self, scale: int) -> None:
+        self.trigger[0] = scale
+
+    @property
+    def trigger_share(self) -> int:
+        """The trigger's share (1 for the paper's rule)."""
+        return int(self.trigger[1])
 
     def begin_epoch(self, epoch: int, policy, visits, agents: int | None = None) -> None:
         """Start epoch ``epoch`` with its policy and ``N_k`` (arrays or nested lists);
         ``agents``, when given, is the fleet's new size for the paper's trigger."""
         if agents is not None and self.fleet_trigger:
-            self.trigger_scale = int(agents)
+            self.trigger[0] = agents
+        policy = np.ascontiguousarray(policy, dtype=np.int64)
+        visits = np.ascontiguousarray(visits, dtype=np.int64)
+        if policy.shape != self.policy.shape or visits.shape != self.epoch_start.shape:
+            raise ValueError(
+                f"agent {self.index}: a policy of shape {policy.shape} and visits of shape "
+                f"{visits.shape} do not fit an MDP of {self.epoch_start.shape} pairs")
         self.epoch = epoch
-        self.policy = np.asarray(policy, dtype=np.int64)
-        self.epoch_start = np.asarray(visits, dtype=np.int64)
-        self.epoch_visits.fill(0)
+        self._begin(self.tables, policy, visits)
         self.trigger_time = None
 
     def advance(self, until: float, final: float = 0.0) -> None:
@@ -124,17 +161,8 @@ class AgentCore:
         """
         if self.trigger_time is not None:
             return
-        env = self.env
         while True:
-            status = chunk.run_chunk(
-                env.offsets, env.next_states, env.cdf, env.mean_rewards, env.bernoulli,
-                self.policy, self.epoch_start, self.epoch_visits, self.trigger_scale,
-                self.trigger_share, self.ints, self.floats, until, final, self.states_buffer,
-                self.times_buffer,
-                self.delta_transitions, self.delta_rewards, self.touched, env.gain,
-                self.checkpoints,
-                self.progress_log, self.regret, self.pseudo_regret,
-            )
+            status = self._advance(self.tables, until, final)
             if status == chunk.TRIGGERED:
                 self.trigger_time = float(self.floats[chunk.TIME])
                 return
@@ -142,30 +170,19 @@ class AgentCore:
                 return
             self.states_buffer = np.concatenate([self.states_buffer, self.states_buffer])
             self.times_buffer = np.concatenate([self.times_buffer, self.times_buffer])
+            self._bind()
 
     def cut(self, until: float) -> bool:
         """Keep the tentative steps completed by ``until``; True if the trigger is kept."""
         buffered = int(self.ints[chunk.BUFFERED])
-        keep = chunk.cut_back(*self._cut_arguments(until)) if buffered else 0
-        return self._kept(buffered, keep)
+        return self._kept(buffered, self._cut(self.tables, until))
 
     def cut_and_take(self, until: float) -> tuple[bool, msg.Counts]:
         """:meth:`cut`, then the samples not uploaded yet as a message (they are cleared),
         in one compiled call."""
-        buffered, keep, rows, pairs, sums, steps = chunk.cut_and_take(
-            *self._cut_arguments(until), self.touched)
+        buffered, keep, rows, pairs, sums, steps = self._cut_and_take(self.tables, until)
         return self._kept(buffered, keep), msg.Counts(self.epoch, self.index, steps, rows,
                                                       pairs, sums)
-
-    def _cut_arguments(self, until: float) -> tuple[
-            np.ndarray, np.ndarray, np.ndarray, np.ndarray, bool, np.ndarray, np.ndarray,
-            np.ndarray, float, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray,
-            np.ndarray]:
-        """The arguments of the compiled cut kernels, in their order."""
-        env = self.env
-        return (env.offsets, env.next_states, env.cdf, env.mean_rewards, env.bernoulli,
-                self.policy, self.ints, self.floats, until, self.states_buffer, self.times_buffer,
-                self.delta_transitions, self.delta_rewards, self.checkpoints, self.progress_log)
 
     def _kept(self, buffered: int, keep: int) -> bool:
         self.wasted_steps += buffered - keep

@@ -171,6 +171,7 @@ def encode_hook(obj: object) -> object:
 
 _encoder = msgspec.json.Encoder(enc_hook=encode_hook)
 _decoder = msgspec.json.Decoder(AnyMessage)
+_EMPTY_COUNTS = len(_encoder.encode(Counts(0, 0, 0, [], [], [])))
 
 
 def encode(message: Message) -> bytes:
@@ -181,6 +182,48 @@ def encode(message: Message) -> bytes:
 def decode(data: bytes) -> AnyMessage:
     """A message from its wire form (raises ``msgspec.ValidationError`` on bad input)."""
     return _decoder.decode(data)
+
+
+_POWERS_OF_TEN = 10 ** np.arange(1, 19, dtype=np.int64)
+
+
+def _digits(values: np.ndarray) -> int:
+    """The total number of decimal digits of non-negative integers."""
+    return int(values.size + np.searchsorted(_POWERS_OF_TEN, values.ravel(),
+                                             side="right").sum())
+
+
+def _table(rows, width: int) -> np.ndarray:
+    """An array of integer rows as it is (in-process), or made from decoded lists."""
+    if isinstance(rows, np.ndarray):
+        return rows
+    return np.asarray(rows, dtype=np.int64).reshape(-1, width)
+
+
+def _lists_chars(tables: list[np.ndarray]) -> int:
+    """What JSON lists of integer lists (one per table, its rows) add to ``[]`` each."""
+    rows = np.concatenate(tables)
+    lists = sum(1 for t in tables if len(t))  # a non-empty list: n rows, n - 1 commas
+    return rows.shape[0] * (rows.shape[1] + 2) - lists + _digits(rows)
+
+
+def encoded_counts_size(batch: list[Counts]) -> int:
+    """``sum(len(encode(m)) for m in batch)`` of :class:`Counts` messages, without
+    encoding them one by one: their integers' digits are counted (vectorised) and their
+    floats encoded in one list."""
+    if not batch:
+        return 0
+    rows = [_table(m.transitions, 4) for m in batch]
+    pairs = [_table(m.pairs, 2) for m in batch]
+    sums = [m.reward_sums for m in batch]
+    heads = np.fromiter((x for m in batch for x in (m.epoch, m.agent, m.steps)),
+                        dtype=np.int64, count=3 * len(batch))
+    size = len(batch) * (_EMPTY_COUNTS - 3) + _digits(heads)
+    size += _lists_chars(rows) + _lists_chars(pairs)
+    floats = np.concatenate(sums, dtype=np.float64)
+    if len(floats):  # "[x,y,...]" of every float is 1 + (their chars and commas) + 1
+        size += len(_encoder.encode(floats.tolist())) - 1 - sum(1 for s in sums if len(s))
+    return size
 
 
 class Sparse(Protocol):

@@ -65,3 +65,24 @@ def test_sparse_counts_round_trip_through_the_wire(transitions, reward_sums):
     msg.add_counts(message, got_t, got_r)
     np.testing.assert_array_equal(got_t, transitions)
     np.testing.assert_array_equal(got_r, reward_sums)
+
+
+_counts = st.builds(
+    lambda head, rows, pairs, sums, as_lists: (
+        msg.Counts(*head, rows.tolist(), pairs.tolist(), sums.tolist()) if as_lists
+        else msg.Counts(*head, rows, pairs, sums)),
+    st.tuples(*[st.integers(0, msg.MAX_INT)] * 3),
+    st.integers(0, 4).flatmap(lambda n: arrays(np.int64, (n, 4),
+                                               elements=st.integers(1, msg.MAX_INT))),
+    st.integers(0, 3).flatmap(lambda n: arrays(np.int64, (n, 2),
+                                               elements=st.integers(0, msg.MAX_INT))),
+    st.integers(0, 3).flatmap(lambda n: arrays(
+        np.float64, n, elements=st.floats(0.0, 1e300, allow_subnormal=True))),
+    st.booleans(),
+)
+
+
+@settings(max_examples=200, deadline=None)
+@given(batch=st.lists(_counts, max_size=6))
+def test_the_counted_size_of_uploads_is_their_encoded_size(batch):
+    assert msg.encoded_counts_size(batch) == sum(len(msg.encode(m)) for m in batch)

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import asyncio
 
+import numpy as np
 import pytest
 
 from actorrl.runtime import messages as msg
@@ -83,3 +84,22 @@ async def test_a_cancelled_get_leaves_the_mailbox_usable():
         await asyncio.wait_for(box.get(), 0)
     box.put(3)
     assert await box.get() == 3
+
+
+async def test_uploads_are_sized_in_batches_exactly():
+    """Uploads are counted at once and sized later, many together: ``bytes`` is the
+    sum of their encodings whenever it is read, before and after a full batch."""
+    transport = QueueTransport(2)
+    rng = np.random.default_rng(0)
+    sent = []
+    for k in range(transport.accounting.PENDING + 5):
+        rows = np.column_stack([rng.integers(0, 9, (k % 4, 3)), rng.integers(1, 10**k % 997 + 2,
+                                                                             k % 4)])
+        upload = msg.Counts(k, k % 2, int(rows[:, 3].sum()), rows, rows[:, :2].copy(),
+                            rng.random(k % 4) * 10.0 ** (k % 7))
+        await transport.to_coordinator(upload)
+        sent.append(upload)
+        if k in (0, 7, transport.accounting.PENDING - 1):
+            assert transport.accounting.bytes["counts"] == sum(map(len, map(msg.encode, sent)))
+    assert transport.accounting.messages["counts"] == len(sent)
+    assert transport.accounting.bytes["counts"] == sum(len(msg.encode(m)) for m in sent)

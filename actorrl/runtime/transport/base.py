@@ -12,7 +12,7 @@ from collections import Counter
 from collections.abc import Awaitable, Callable
 from functools import partial
 
-from actorrl.runtime.messages import AnyMessage, Message, encode
+from actorrl.runtime.messages import AnyMessage, Counts, Message, encode, encoded_counts_size
 
 
 class Accounting:
@@ -21,20 +21,44 @@ class Accounting:
     With ``protocol=False`` (mod-UCRL2, whose modelled protocol is one exchange per
     agent-step that the runtime carries in batches) every message sent is control, and
     the coordinator adds the modelled exchanges with :meth:`add_modelled`.
+
+    The size of an uploaded :class:`~actorrl.runtime.messages.Counts` is counted later,
+    for many at once (:func:`~actorrl.runtime.messages.encoded_counts_size`: the same
+    figure, without encoding each); :attr:`bytes` includes them whenever it is read.
     """
+
+    PENDING = 1024
+    """How many uploads wait at most before their sizes are counted."""
 
     def __init__(self, protocol: bool = True) -> None:
         self.protocol = protocol
         self.messages: Counter[str] = Counter()
-        self.bytes: Counter[str] = Counter()
+        self._bytes: Counter[str] = Counter()
         self.control_messages: Counter[str] = Counter()
         self.control_bytes: Counter[str] = Counter()
         self._last: Message | None = None
         self._last_size = 0
+        self._uploads: list[Counts] = []  # sent, not sized yet (each sent once)
+
+    @property
+    def bytes(self) -> Counter[str]:
+        """Bytes of protocol messages by kind."""
+        self._size_uploads()
+        return self._bytes
+
+    @bytes.setter
+    def bytes(self, totals: Counter[str]) -> None:
+        self._uploads.clear()
+        self._bytes = totals
 
     def add_modelled(self, kind: str, count: int) -> None:
         """Count ``count`` modelled protocol messages that travel inside batches."""
         self.messages[kind] += count
+
+    def _size_uploads(self) -> None:
+        if self._uploads:
+            self._bytes[Counts.KIND] += encoded_counts_size(self._uploads)
+            self._uploads.clear()
 
     def record(self, message: Message, size: int | None = None, copies: int = 1) -> None:
         """Count one message, with its size for protocol messages.
@@ -48,11 +72,17 @@ class Accounting:
                 self.control_bytes[message.KIND] += size * copies
             return
         if size is None:
+            if type(message) is Counts and copies == 1:
+                self.messages[Counts.KIND] += 1
+                self._uploads.append(message)
+                if len(self._uploads) >= self.PENDING:
+                    self._size_uploads()
+                return
             if message is not self._last:
                 self._last, self._last_size = message, len(encode(message))
             size = self._last_size
         self.messages[message.KIND] += copies
-        self.bytes[message.KIND] += size * copies
+        self._bytes[message.KIND] += size * copies
 
 
 class Transport(ABC):

@@ -1,0 +1,123 @@
+"""An agent's compiled core: every table its chunk kernels read or write, in one struct.
+
+The actor runtime calls the step kernels of :mod:`actorrl.kernels.chunk` a few times per
+agent and sync round. Each call's own work is often a few hundred steps, so what a call
+costs before it starts matters: numba checks the type of every argument (about 0.15 µs
+an array) and unboxes it. Here the agent's twenty tables travel as one
+:class:`AgentTables` struct (a numba structref: one pointer to unbox, the arrays shared
+with the Python objects that hold them), and :func:`entry` hands out the compiled
+function for the struct's type, which skips the per-call type dispatch: a call costs
+about 0.5 µs instead of 3.5 µs. The kernels below only unpack the struct and call the
+chunk kernels, so every engine still runs the same steps.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numba as nb
+import numpy as np
+from numba.core import types
+from numba.experimental import structref
+
+from actorrl.kernels import chunk
+
+FIELDS = (
+    # the environment's step table (shared by every agent of a run)
+    "offsets", "next_states", "cdf", "mean_rewards", "bernoulli", "gain",
+    # the agent's epoch: its policy, N_k, its visits, its trigger's (scale, share)
+    "policy", "epoch_start", "epoch_visits", "trigger",
+    # position, undo buffer, samples not uploaded yet, regret records
+    "ints", "floats", "states_buffer", "times_buffer", "transitions", "reward_sums",
+    "touched", "checkpoints", "progress", "regret", "pseudo_regret",
+)
+
+
+@structref.register
+class AgentTablesType(types.StructRef):
+    """numba's type of :class:`AgentTables`."""
+
+    def preprocess_fields(self, fields):
+        return tuple((name, types.unliteral(kind)) for name, kind in fields)
+
+
+class AgentTables(structref.StructRefProxy):
+    """The tables of :data:`FIELDS`, as numba sees them (build with :func:`tables`)."""
+
+
+structref.define_proxy(AgentTables, AgentTablesType, list(FIELDS))
+
+
+@nb.njit(cache=True)
+def _new(offsets, next_states, cdf, mean_rewards, bernoulli, gain, policy, epoch_start,
+         epoch_visits, trigger, ints, floats, states_buffer, times_buffer, transitions,
+         reward_sums, touched, checkpoints, progress, regret, pseudo_regret):
+    return AgentTables(offsets, next_states, cdf, mean_rewards, bernoulli, gain, policy,
+                       epoch_start, epoch_visits, trigger, ints, floats, states_buffer,
+                       times_buffer, transitions, reward_sums, touched, checkpoints,
+                       progress, regret, pseudo_regret)
+
+
+def tables(**arrays) -> AgentTables:
+    """The struct over the given arrays (every name of :data:`FIELDS`); the arrays are
+    shared, not copied: the kernels' writes show in them, and theirs in the kernels."""
+    return _new(*(arrays[name] for name in FIELDS))
+
+
+@nb.njit(cache=True)
+def advance(t, until: float, final: float) -> int:
+    """:func:`~actorrl.kernels.chunk.run_chunk` of the agent: its stop reason."""
+    return chunk.run_chunk(
+        t.offsets, t.next_states, t.cdf, t.mean_rewards, t.bernoulli, t.policy,
+        t.epoch_start, t.epoch_visits, t.trigger[0], t.trigger[1], t.ints, t.floats,
+        until, final, t.states_buffer, t.times_buffer, t.transitions, t.reward_sums,
+        t.touched, t.gain, t.checkpoints, t.progress, t.regret, t.pseudo_regret)
+
+
+@nb.njit(cache=True)
+def cut(t, until: float) -> int:
+    """:func:`~actorrl.kernels.chunk.cut_back` of the agent (none if nothing is buffered):
+    how many buffered steps were kept."""
+    if t.ints[chunk.BUFFERED] == 0:
+        return 0
+    return chunk.cut_back(
+        t.offsets, t.next_states, t.cdf, t.mean_rewards, t.bernoulli, t.policy, t.ints,
+        t.floats, until, t.states_buffer, t.times_buffer, t.transitions, t.reward_sums,
+        t.checkpoints, t.progress)
+
+
+@nb.njit(cache=True)
+def cut_and_take(t, until: float):
+    """:func:`~actorrl.kernels.chunk.cut_and_take` of the agent: ``(buffered, kept, rows,
+    pairs, sums, steps)``."""
+    return chunk.cut_and_take(
+        t.offsets, t.next_states, t.cdf, t.mean_rewards, t.bernoulli, t.policy, t.ints,
+        t.floats, until, t.states_buffer, t.times_buffer, t.transitions, t.reward_sums,
+        t.checkpoints, t.progress, t.touched)
+
+
+@nb.njit(cache=True)
+def begin_epoch(t, policy: np.ndarray, visits: np.ndarray) -> None:
+    """Copy an epoch's policy and ``N_k`` in, and clear the epoch's visits."""
+    t.policy[:] = policy
+    t.epoch_start[:] = visits
+    t.epoch_visits[:] = 0
+
+
+_entries: dict[tuple, Callable] = {}
+
+
+def entry(kernel, *arguments) -> Callable:
+    """``kernel``'s compiled function for the types of ``arguments`` (compiled or loaded
+    from the cache the first time), called without numba's type dispatch.
+
+    Nothing checks the arguments of such a call: an array of another dtype or layout
+    would be misread. Only pass what is built to have these exact types (this module's
+    struct, floats, arrays made with ``np.ascontiguousarray(..., dtype=...)``).
+    """
+    signature = tuple(nb.typeof(argument) for argument in arguments)
+    key = (kernel, signature)
+    function = _entries.get(key)
+    if function is None:
+        function = _entries[key] = kernel.compile(signature)
+    return function
