@@ -4,10 +4,14 @@ An agent runs *tentative* steps (optimistic run-ahead): until a simulated time, 
 after a triggering step, or until its undo buffer is full. Each step goes straight into
 the agent's sample counts (kept by entry of the step table: see :func:`take_positions`)
 and regret records, as in the reference
-engine; the buffer keeps only each step's start state and completion time. When the
-coordinator decides the cut, :func:`cut_back` undoes the steps after it (re-drawing
-their outcomes, which are pure functions of ``(seed, agent, step)``), so that they are
-re-drawn identically later.
+engine; the undo buffer keeps only the position (state, time) before every
+``stride``-th tentative step, a *mark*. When the coordinator decides the cut,
+:func:`cut_back` re-walks the steps from the last mark before it and undoes those after
+it (re-drawing their outcomes and durations, which are pure functions of
+``(seed, agent, step)``), so that they are re-drawn identically later. A stride of 16
+makes the buffer 16 times smaller than a step's record at the cost of re-walking at
+most 15 steps a cut; a stride of 1 keeps every step's start state (and, in the next
+mark, its completion time), which mod-UCRL2's server reads.
 
 Times are in the run's ticks (:class:`~actorrl.runtime.clock.TimeGrid`): with constant
 durations every step takes ``step_ticks``, an integer, so completion times are exact
@@ -32,6 +36,9 @@ from actorrl.kernels.step import CONSTANT, draw_index, duration_of_key, step_dur
 STATE, STEP, AGENT, SEED, KIND, BUFFERED = range(6)
 TIME, SPEED, SIGMA, BUFFER_START, STEP_TICKS = range(5)
 N_INTS, N_FLOATS = 6, 5
+
+STRIDE = 16
+"""The undo buffer's default stride: a mark before every 16th tentative step."""
 
 REACHED = 0
 """No further step completes by the requested time (or the horizon)."""
@@ -75,8 +82,9 @@ def run_chunk(
     floats: np.ndarray,
     until: float,
     final: float,
-    states_buffer: np.ndarray,
-    times_buffer: np.ndarray,
+    stride: int,
+    mark_states: np.ndarray,
+    mark_times: np.ndarray,
     transitions: np.ndarray,
     reward_sums: np.ndarray,
     touched: np.ndarray,
@@ -89,8 +97,9 @@ def run_chunk(
     """Take tentative steps completing at times ``<= until``; returns the stop reason.
 
     Buffered steps completed by ``final`` (no cut can come before it) first leave the
-    undo buffer. A step triggers when ``epoch_visits[s, a] * trigger_scale >= max(1, N_k(s, a)) *
-    trigger_share`` for the pair it visited (dist-UCRL: scale ``M``, share 1; a scale of
+    undo buffer (those before the last mark at or before ``final``). A step triggers
+    when ``epoch_visits[s, a] * trigger_scale >= max(1, N_k(s, a)) * trigger_share``
+    for the pair it visited (dist-UCRL: scale ``M``, share 1; a scale of
     0 never triggers); integers, so the comparison is exact. ``epoch_visits`` counts the
     epoch's tentative visits in place. ``touched`` lists the step-table entries counted
     since the last upload (:func:`new_touched`).
@@ -106,14 +115,15 @@ def run_chunk(
     if final >= t:  # the usual case: every buffered step is final
         k = 0
         floats[BUFFER_START] = t
-    else:
-        done = np.searchsorted(times_buffer[:k], final, side="right")
-        if done > 0:  # keep the tail, which a cut may still undo
-            floats[BUFFER_START] = times_buffer[done - 1]
-            for j in range(done, k):
-                states_buffer[j - done] = states_buffer[j]
-                times_buffer[j - done] = times_buffer[j]
-            k -= done
+    elif k:
+        marks = (k + stride - 1) // stride
+        done = np.searchsorted(mark_times[:marks], final, side="right") - 1
+        if done > 0:  # keep the marks from the last final one, which a cut may undo
+            for m in range(done, marks):
+                mark_states[m - done] = mark_states[m]
+                mark_times[m - done] = mark_times[m]
+            k -= done * stride
+            floats[BUFFER_START] = mark_times[0]
     speed = floats[SPEED]
     sigma = floats[SIGMA]
     tick = floats[STEP_TICKS]
@@ -122,7 +132,8 @@ def run_chunk(
     realized = progress[2]
     expected = progress[3]
     n_check = checkpoints.shape[0]
-    capacity = states_buffer.shape[0]
+    capacity = mark_states.shape[0] * stride
+    due = (stride - k % stride) % stride  # steps before the next mark (0: this one)
     status = REACHED
     key0 = agent_key(seed, agent)
     while True:
@@ -137,13 +148,16 @@ def run_chunk(
             regret[c] = gain * steps - realized
             pseudo_regret[c] = gain * steps - expected
             c += 1
+        if due == 0:  # the position before every stride-th buffered step
+            mark_states[k // stride] = s
+            mark_times[k // stride] = t
+            due = stride
+        due -= 1
         n += 1
         t = completion
         a = policy[s]
         j, r = draw_index(offsets, cdf, mean_rewards, bernoulli, key, s, a)
         s_next = next_states[j]
-        states_buffer[k] = s
-        times_buffer[k] = t
         k += 1
         if touched[mark + j] == 0:  # first sample of entry j since the upload
             touched[mark + j] = 1
@@ -184,8 +198,9 @@ def cut_back(
     ints: np.ndarray,
     floats: np.ndarray,
     until: float,
-    states_buffer: np.ndarray,
-    times_buffer: np.ndarray,
+    stride: int,
+    mark_states: np.ndarray,
+    mark_times: np.ndarray,
     transitions: np.ndarray,
     reward_sums: np.ndarray,
     checkpoints: np.ndarray,
@@ -193,17 +208,40 @@ def cut_back(
 ) -> int:
     """Keep the buffered steps completed by ``until``, undo the rest, empty the buffer.
 
-    Returns how many buffered steps were kept; the position becomes the cut's.
+    The steps from the last mark at or before ``until`` are re-drawn (their outcomes
+    and durations are pure functions of their step numbers): those completed by
+    ``until`` are kept, the others' samples and rewards taken back. Returns how many
+    buffered steps were kept; the position becomes the cut's.
     """
     buffered = ints[BUFFERED]
-    keep = int(np.searchsorted(times_buffer[:buffered], until, side="right"))
-    if keep < buffered:
+    keep = buffered
+    if buffered and floats[TIME] > until:
         agent = ints[AGENT]
         seed = ints[SEED]
-        first = ints[STEP] - buffered + 1  # the step number of buffered row 0
+        kind = ints[KIND]
+        speed = floats[SPEED]
+        sigma = floats[SIGMA]
+        tick = floats[STEP_TICKS]
+        first = ints[STEP] - buffered + 1  # the step number of buffered step 0
         key0 = agent_key(seed, agent)
-        for k in range(keep, buffered):
-            s = states_buffer[k]
+        marks = (buffered + stride - 1) // stride
+        m = max(0, np.searchsorted(mark_times[:marks], until, side="right") - 1)
+        s = mark_states[m]
+        t = mark_times[m]
+        keep = m * stride
+        while keep < buffered:  # re-walk the kept steps after the mark
+            key = key_of_step(key0, first + keep)
+            completion = t + _duration(kind, tick, speed, sigma, key)
+            if completion > until:
+                break
+            j, _ = draw_index(offsets, cdf, mean_rewards, bernoulli, key, s, policy[s])
+            s = next_states[j]
+            t = completion
+            keep += 1
+        ints[STATE] = s
+        ints[STEP] = first - 1 + keep
+        floats[TIME] = t
+        for k in range(keep, buffered):  # take the undone steps back
             a = policy[s]
             j, r = draw_index(offsets, cdf, mean_rewards, bernoulli,
                               key_of_step(key0, first + k), s, a)
@@ -212,9 +250,7 @@ def cut_back(
             progress[1] -= 1.0
             progress[2] -= r
             progress[3] -= mean_rewards[s, a]
-        ints[STATE] = states_buffer[keep]
-        ints[STEP] = first - 1 + keep
-        floats[TIME] = times_buffer[keep - 1] if keep > 0 else floats[BUFFER_START]
+            s = next_states[j]
         # checkpoints recorded by undone steps are recorded again when re-run
         progress[0] = np.searchsorted(checkpoints, floats[TIME], side="left")
     ints[BUFFERED] = 0
@@ -358,8 +394,9 @@ def cut_and_take(
     ints: np.ndarray,
     floats: np.ndarray,
     until: float,
-    states_buffer: np.ndarray,
-    times_buffer: np.ndarray,
+    stride: int,
+    mark_states: np.ndarray,
+    mark_times: np.ndarray,
     transitions: np.ndarray,
     reward_sums: np.ndarray,
     checkpoints: np.ndarray,
@@ -372,8 +409,8 @@ def cut_and_take(
     keep = 0
     if buffered:
         keep = cut_back(offsets, next_states, cdf, mean_rewards, bernoulli, policy, ints,
-                        floats, until, states_buffer, times_buffer, transitions, reward_sums,
-                        checkpoints, progress)
+                        floats, until, stride, mark_states, mark_times, transitions,
+                        reward_sums, checkpoints, progress)
     rows, pairs, sums, total = take_touched(offsets, next_states, transitions, reward_sums,
                                             touched)
     return buffered, keep, rows, pairs, sums, total

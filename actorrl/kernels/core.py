@@ -28,7 +28,7 @@ FIELDS = (
     # the agent's epoch: its policy, N_k, its visits, its trigger's (scale, share)
     "policy", "epoch_start", "epoch_visits", "trigger",
     # position, undo buffer, samples not uploaded yet, regret records
-    "ints", "floats", "states_buffer", "times_buffer", "transitions", "reward_sums",
+    "ints", "floats", "stride", "mark_states", "mark_times", "transitions", "reward_sums",
     "touched", "checkpoints", "progress", "regret", "pseudo_regret",
 )
 
@@ -50,12 +50,12 @@ structref.define_proxy(AgentTables, AgentTablesType, list(FIELDS))
 
 @nb.njit(cache=True)
 def _new(offsets, next_states, cdf, mean_rewards, bernoulli, gain, policy, epoch_start,
-         epoch_visits, trigger, ints, floats, states_buffer, times_buffer, transitions,
+         epoch_visits, trigger, ints, floats, stride, mark_states, mark_times, transitions,
          reward_sums, touched, checkpoints, progress, regret, pseudo_regret):
     return AgentTables(offsets, next_states, cdf, mean_rewards, bernoulli, gain, policy,
-                       epoch_start, epoch_visits, trigger, ints, floats, states_buffer,
-                       times_buffer, transitions, reward_sums, touched, checkpoints,
-                       progress, regret, pseudo_regret)
+                       epoch_start, epoch_visits, trigger, ints, floats, stride, mark_states,
+                       mark_times, transitions, reward_sums, touched, checkpoints, progress,
+                       regret, pseudo_regret)
 
 
 def tables(**arrays) -> AgentTables:
@@ -70,8 +70,9 @@ def advance(t, until: float, final: float) -> int:
     return chunk.run_chunk(
         t.offsets, t.next_states, t.cdf, t.mean_rewards, t.bernoulli, t.policy,
         t.epoch_start, t.epoch_visits, t.trigger[0], t.trigger[1], t.ints, t.floats,
-        until, final, t.states_buffer, t.times_buffer, t.transitions, t.reward_sums,
-        t.touched, t.gain, t.checkpoints, t.progress, t.regret, t.pseudo_regret)
+        until, final, t.stride, t.mark_states, t.mark_times, t.transitions,
+        t.reward_sums, t.touched, t.gain, t.checkpoints, t.progress, t.regret,
+        t.pseudo_regret)
 
 
 @nb.njit(cache=True)
@@ -82,8 +83,8 @@ def cut(t, until: float) -> int:
         return 0
     return chunk.cut_back(
         t.offsets, t.next_states, t.cdf, t.mean_rewards, t.bernoulli, t.policy, t.ints,
-        t.floats, until, t.states_buffer, t.times_buffer, t.transitions, t.reward_sums,
-        t.checkpoints, t.progress)
+        t.floats, until, t.stride, t.mark_states, t.mark_times, t.transitions,
+        t.reward_sums, t.checkpoints, t.progress)
 
 
 @nb.njit(cache=True)
@@ -92,8 +93,8 @@ def cut_and_take(t, until: float):
     pairs, sums, steps)``."""
     return chunk.cut_and_take(
         t.offsets, t.next_states, t.cdf, t.mean_rewards, t.bernoulli, t.policy, t.ints,
-        t.floats, until, t.states_buffer, t.times_buffer, t.transitions, t.reward_sums,
-        t.checkpoints, t.progress, t.touched)
+        t.floats, until, t.stride, t.mark_states, t.mark_times, t.transitions,
+        t.reward_sums, t.checkpoints, t.progress, t.touched)
 
 
 @nb.njit(cache=True)

@@ -8,6 +8,7 @@ messages, over any transport; gossip peers drive the same core themselves.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -17,6 +18,9 @@ from actorrl.kernels.step import initial_state, sampling_table, step_table
 from actorrl.runtime import messages as msg
 from actorrl.runtime.clock import TimeGrid, VirtualClock, WallClock
 from actorrl.runtime.transport.base import Transport
+
+INITIAL_MARKS = 1 << 10
+"""The undo buffer's first size, in marks (it doubles when a window needs more)."""
 
 
 @dataclass(frozen=True)
@@ -67,7 +71,7 @@ class AgentCore:
         trigger_scale: int,
         trigger_share: int,
         checkpoints: np.ndarray,
-        buffer_size: int = 1 << 14,
+        buffer_size: int | None = None,
         report_steps: bool = False,
         *,
         grid: TimeGrid,
@@ -86,8 +90,10 @@ class AgentCore:
         first = initial_state(env.initial_cdf, seed, index)
         self.ints = np.array([first, 0, index, seed, duration_kind, 0], dtype=np.int64)
         self.floats = np.array([0.0, speed, sigma, 0.0, grid.step(speed)])
-        self.states_buffer = np.empty(buffer_size, dtype=np.int64)
-        self.times_buffer = np.empty(buffer_size)
+        # the undo buffer's marks (mod-UCRL2's server reads every step: a mark each)
+        self.stride = 1 if report_steps else chunk.STRIDE
+        self.mark_states = np.empty(buffer_size or INITIAL_MARKS, dtype=np.int64)
+        self.mark_times = np.empty(buffer_size or INITIAL_MARKS)
         self.policy = np.zeros(s, dtype=np.int64)
         self.epoch_start = np.zeros((s, a), dtype=np.int64)
         self.epoch_visits = np.zeros((s, a), dtype=np.int64)
@@ -114,7 +120,7 @@ class AgentCore:
             mean_rewards=env.mean_rewards, bernoulli=env.bernoulli, gain=env.gain,
             policy=self.policy, epoch_start=self.epoch_start, epoch_visits=self.epoch_visits,
             trigger=self.trigger, ints=self.ints, floats=self.floats,
-            states_buffer=self.states_buffer, times_buffer=self.times_buffer,
+            stride=self.stride, mark_states=self.mark_states, mark_times=self.mark_times,
             transitions=self.delta_transitions, reward_sums=self.delta_rewards,
             touched=self.touched, checkpoints=self.checkpoints, progress=self.progress_log,
             regret=self.regret, pseudo_regret=self.pseudo_regret)
@@ -168,9 +174,12 @@ class AgentCore:
                 return
             if status == chunk.REACHED:
                 return
-            self.states_buffer = np.concatenate([self.states_buffer, self.states_buffer])
-            self.times_buffer = np.concatenate([self.times_buffer, self.times_buffer])
+            self.mark_states = np.concatenate([self.mark_states, self.mark_states])
+            self.mark_times = np.concatenate([self.mark_times, self.mark_times])
             self._bind()
+            # The buffer grew: go on with every step of this window still buffered (they
+            # are the window's tentative steps, which mod-UCRL2's server reads).
+            final = -math.inf
 
     def cut(self, until: float) -> bool:
         """Keep the tentative steps completed by ``until``; True if the trigger is kept."""
@@ -202,11 +211,11 @@ class AgentCore:
         if not self.report_steps:
             trigger = None if self.trigger_time is None else grid.time(self.trigger_time)
             return msg.Progress(self.epoch, self.index, time, trigger)
-        n = int(self.ints[chunk.BUFFERED])
-        states = self.states_buffer[:n]
+        n = int(self.ints[chunk.BUFFERED])  # a mark per step: its start state and time
+        states = self.mark_states[:n]
         pairs = np.column_stack([states, self.policy[states]])
-        return msg.Progress(self.epoch, self.index, time, None, grid.times(self.times_buffer[:n]),
-                            pairs)
+        completions = np.append(self.mark_times[1:n], self.time) if n else self.mark_times[:0]
+        return msg.Progress(self.epoch, self.index, time, None, grid.times(completions), pairs)
 
     def sync_request(self) -> msg.SyncRequest:
         """The request of this epoch's kept trigger (counted as sent)."""

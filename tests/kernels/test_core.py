@@ -1,4 +1,5 @@
-"""The agent's struct shares its arrays, and its kernels take the chunk kernels' steps."""
+"""The agent's compiled struct and its undo buffer: running ahead then cutting back at a
+time leaves an agent exactly where running to that time does, for every stride."""
 
 from __future__ import annotations
 
@@ -9,37 +10,41 @@ from hypothesis import strategies as st
 
 from actorrl.envs import garnet, riverswim
 from actorrl.kernels import chunk, core
+from actorrl.kernels.step import CONSTANT, LOGNORMAL
 from actorrl.runtime.agent import AgentCore, Environment
 from actorrl.runtime.clock import TimeGrid
 from actorrl.solve import optimal_gain
 
+MDPS = [riverswim(6), garnet(7, 3, 3, seed=4)]
 
-def _agent(mdp, seed: int, kind: int = 0, speed: float = 1.0) -> AgentCore:
+
+def _agent(mdp, seed: int, kind: int = CONSTANT, stride: int = chunk.STRIDE,
+           buffer_size: int = 2) -> AgentCore:
     env = Environment.build(mdp.transitions, mdp.rewards, mdp.initial,
                             mdp.deterministic_rewards, optimal_gain(mdp))
-    grid = TimeGrid(1) if kind == 0 else TimeGrid(1, exact=False)
-    return AgentCore(1, env, seed, kind, speed, 0.5, 2, 1, np.array([3.0, 50.0, 400.0]),
-                     buffer_size=8, grid=grid)
+    grid = TimeGrid(10) if kind == CONSTANT else TimeGrid(1, exact=False)
+    agent = AgentCore(1, env, seed, kind, 0.5 if kind == CONSTANT else 1.3, 0.7, 2, 1,
+                      np.array([3.0, 50.0, 400.0]), buffer_size=buffer_size, grid=grid)
+    agent.stride = stride
+    agent._bind()
+    return agent
 
 
-def _reference_advance(a: AgentCore, until: float, final: float) -> int:
-    """The chunk kernel called with the agent's arrays, as the struct's kernel calls it."""
-    env = a.env
-    return chunk.run_chunk(
-        env.offsets, env.next_states, env.cdf, env.mean_rewards, env.bernoulli, a.policy,
-        a.epoch_start, a.epoch_visits, a.trigger_scale, a.trigger_share, a.ints, a.floats,
-        until, final, a.states_buffer, a.times_buffer, a.delta_transitions,
-        a.delta_rewards, a.touched, env.gain, a.checkpoints, a.progress_log, a.regret,
-        a.pseudo_regret)
-
-
-def _state(a: AgentCore) -> list[np.ndarray]:
-    """Everything the kernels write (of the undo buffer, its filled part)."""
-    n = int(a.ints[chunk.BUFFERED])
-    return [a.ints.copy(), a.floats.copy(), a.delta_transitions.copy(),
-            a.delta_rewards.copy(), a.touched.copy(), a.progress_log.copy(),
-            a.regret.copy(), a.pseudo_regret.copy(), a.epoch_visits.copy(),
-            a.states_buffer[:n].copy(), a.times_buffer[:n].copy()]
+def _assert_equal(x: AgentCore, y: AgentCore) -> None:
+    """The same position, counts and regret records (not the undo buffer, nor the epoch's
+    tentative visits: the epoch ends at a cut). Sums that had steps added and taken
+    back may differ in their last bits; records past the next checkpoint are rewritten
+    before they are read."""
+    for exact in ("ints", "floats", "delta_transitions"):
+        np.testing.assert_array_equal(getattr(x, exact), getattr(y, exact))
+    np.testing.assert_array_equal(x.progress_log[:2], y.progress_log[:2])
+    np.testing.assert_allclose(x.progress_log[2:], y.progress_log[2:], rtol=1e-12,
+                               atol=1e-12)
+    np.testing.assert_allclose(x.delta_rewards, y.delta_rewards, rtol=1e-12, atol=1e-12)
+    recorded = int(x.progress_log[0])
+    for records in ("regret", "pseudo_regret"):
+        np.testing.assert_allclose(getattr(x, records)[:recorded],
+                                   getattr(y, records)[:recorded], rtol=1e-12, atol=1e-12)
 
 
 def test_the_struct_shares_its_arrays_both_ways():
@@ -47,47 +52,54 @@ def test_the_struct_shares_its_arrays_both_ways():
     a.begin_epoch(0, np.ones(6, dtype=np.int64), np.zeros((6, 2), dtype=np.int64))
     assert (a.policy == 1).all()  # written by the compiled begin_epoch, read here
     a.trigger_scale = 5  # written here, read by the kernel
-    a.advance(10.0)
+    a.advance(100.0)
     assert a.ints[chunk.STEP] > 0 and a.epoch_visits.sum() == a.ints[chunk.BUFFERED]
 
 
-@settings(max_examples=40, deadline=None)
-@given(mdp=st.sampled_from([riverswim(6), garnet(7, 3, 3, seed=4)]),
-       seed=st.integers(0, 2**32 - 1), kind=st.sampled_from([0, 2]),
-       stops=st.lists(st.floats(0.5, 40.0), min_size=1, max_size=6))
-def test_the_struct_kernels_take_the_chunk_kernels_steps(mdp, seed, kind, stops):
-    """Two copies of one agent, one driven through its struct's compiled entries, the
-    other by the chunk kernels on its arrays, stay equal through windows, cuts,
-    uploads and new epochs (the buffer of 8 steps grows on the way)."""
-    ours, theirs = _agent(mdp, seed, kind), _agent(mdp, seed, kind)
+@settings(max_examples=80, deadline=None)
+@given(mdp=st.sampled_from(MDPS), seed=st.integers(0, 2**32 - 1),
+       kind=st.sampled_from([CONSTANT, LOGNORMAL]), stride=st.sampled_from([1, 2, 5, 16]),
+       epochs=st.lists(st.tuples(st.lists(st.floats(0.1, 600.0), min_size=1, max_size=4),
+                                 st.floats(0.0, 1.0), st.booleans()),
+                       min_size=1, max_size=5))
+def test_running_ahead_then_cutting_back_equals_running_to_the_cut(mdp, seed, kind,
+                                                                   stride, epochs):
+    """Epoch after epoch, an agent runs windows ahead (each final up to the previous
+    window's end, as the coordinator sends them), then is cut at a time in its last
+    window (often a step's completion time); another agent of the same seed only ever
+    runs to the cuts. Their positions, counts, regret records and uploads stay equal
+    (the buffer of 2 marks grows)."""
+    ahead, direct = _agent(mdp, seed, kind, stride), _agent(mdp, seed, kind)
     rng = np.random.default_rng(seed)
-    now = 0.0
-    for epoch, length in enumerate(stops):
+    start = 0.0
+    for epoch, (windows, where, snap) in enumerate(epochs):
         policy = rng.integers(0, mdp.n_actions, mdp.n_states)
         visits = rng.integers(0, 30, (mdp.n_states, mdp.n_actions))
-        ours.begin_epoch(epoch, policy, visits)
-        theirs.policy, theirs.epoch_start = policy, visits
-        theirs.epoch_visits.fill(0)
-        until = now + length
-        ours.advance(until, now)
-        while (status := _reference_advance(theirs, until, now)) == chunk.FULL:
-            theirs.states_buffer = np.concatenate([theirs.states_buffer] * 2)
-            theirs.times_buffer = np.concatenate([theirs.times_buffer] * 2)
-        assert (status == chunk.TRIGGERED) == (ours.trigger_time is not None)
-        cut = now + length / 2
-        _, upload = ours.cut_and_take(cut)
-        want = chunk.cut_and_take(
-            theirs.env.offsets, theirs.env.next_states, theirs.env.cdf,
-            theirs.env.mean_rewards, theirs.env.bernoulli, theirs.policy, theirs.ints,
-            theirs.floats, cut, theirs.states_buffer, theirs.times_buffer,
-            theirs.delta_transitions, theirs.delta_rewards, theirs.checkpoints,
-            theirs.progress_log, theirs.touched)
-        for got, expected in zip((upload.transitions, upload.pairs, upload.reward_sums,
-                                  upload.steps), want[2:], strict=True):
-            np.testing.assert_array_equal(got, expected)
-        for got, expected in zip(_state(ours), _state(theirs), strict=True):
-            np.testing.assert_array_equal(got, expected)
-        now = float(ours.floats[chunk.TIME])
+        ahead.begin_epoch(epoch, policy, visits)
+        direct.begin_epoch(epoch, policy, visits)
+        final, until = start, start
+        for length in windows:  # in ticks
+            final, until = until, until + length
+            ahead.advance(until, final)
+        cut = final + where * (until - final)
+        if snap and kind == CONSTANT:  # a cut at a step's completion (the runtime's case)
+            step = ahead.floats[chunk.STEP_TICKS]
+            cut = max(final, step * np.floor(cut / step))
+        kept, upload = ahead.cut_and_take(cut)
+        direct.advance(cut, start)
+        kept_direct, upload_direct = direct.cut_and_take(cut)
+        assert kept == kept_direct
+        assert msg_equal(upload, upload_direct)
+        _assert_equal(ahead, direct)
+        start = ahead.time
+    ahead.cut(start)
+    _assert_equal(ahead, direct)
+
+
+def msg_equal(x, y) -> bool:
+    return (x.steps == y.steps and np.array_equal(x.transitions, y.transitions)
+            and np.array_equal(x.pairs, y.pairs)
+            and np.array_equal(x.reward_sums, y.reward_sums))
 
 
 def test_begin_epoch_refuses_tables_of_another_shape():
@@ -98,12 +110,10 @@ def test_begin_epoch_refuses_tables_of_another_shape():
 
 
 def test_an_entry_computes_what_the_dispatcher_computes():
-    a = _agent(riverswim(6), seed=1)
-    a.begin_epoch(0, np.zeros(6, dtype=np.int64), np.zeros((6, 2), dtype=np.int64))
-    b = _agent(riverswim(6), seed=1)
-    b.begin_epoch(0, np.zeros(6, dtype=np.int64), np.zeros((6, 2), dtype=np.int64))
+    a, b = _agent(riverswim(6), seed=1), _agent(riverswim(6), seed=1)
+    for agent in (a, b):
+        agent.begin_epoch(0, np.zeros(6, dtype=np.int64), np.zeros((6, 2), dtype=np.int64))
     entry = core.entry(core.advance, a.tables, 0.0, 0.0)
     assert entry is core.entry(core.advance, b.tables, 0.0, 0.0)  # one per type
-    assert entry(a.tables, 30.0, 0.0) == core.advance(b.tables, 30.0, 0.0)
-    for x, y in zip(_state(a), _state(b), strict=True):
-        np.testing.assert_array_equal(x, y)
+    assert entry(a.tables, 300.0, 0.0) == core.advance(b.tables, 300.0, 0.0)
+    _assert_equal(a, b)

@@ -90,3 +90,16 @@ def test_a_fractional_horizon_means_the_same_to_both_engines():
     assert ref.horizon == act.horizon == 1000.9 and ref.checkpoints[-1] == 1000.9
     assert_same_trajectory(ref, act)
     np.testing.assert_array_equal(ref.steps, [1000] * 3)
+
+
+@pytest.mark.parametrize("algorithm", ["dist-ucrl", "mod-ucrl2"])
+def test_actors_equal_reference_when_undo_buffers_grow(algorithm, monkeypatch):
+    """Windows of many more tentative steps than the undo buffer first holds: it grows
+    in the middle of windows, and every window's steps still reach the server
+    (mod-UCRL2) and the cuts."""
+    from actorrl.runtime import agent
+
+    monkeypatch.setattr(agent, "INITIAL_MARKS", 2)
+    kwargs = {"algorithm": algorithm, "agents": 4, "horizon": 30_000, "seed": 0}
+    ref = actorrl.simulate(riverswim(6), engine="reference", **kwargs)
+    assert_same_trajectory(ref, actorrl.simulate(riverswim(6), engine="actors", **kwargs))

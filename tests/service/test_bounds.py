@@ -19,10 +19,10 @@ def agent_times(plan, index, until):
     from actorrl.runtime.agent import AgentCore
 
     core = AgentCore(index, plan.environment(), plan.seed, plan.duration_kind,
-                     plan.speeds[index], plan.sigma, 0.0, 1.0, np.array(plan.checkpoints),
-                     buffer_size=1 << 16, grid=plan.grid)
+                     plan.speeds[index], plan.sigma, 0, 1, np.array(plan.checkpoints),
+                     report_steps=True, grid=plan.grid)
     core.advance(plan.grid.floor(until))
-    return plan.grid.times(core.times_buffer[:int(core.ints[5])])
+    return np.asarray(core.progress().times)
 
 
 @pytest.mark.parametrize("model", [durations.constant([1.0, 0.7]),
