@@ -225,7 +225,7 @@ def cut_back(
         first = ints[STEP] - buffered + 1  # the step number of buffered step 0
         key0 = agent_key(seed, agent)
         marks = (buffered + stride - 1) // stride
-        m = max(0, np.searchsorted(mark_times[:marks], until, side="right") - 1)
+        m = max(0, int(np.searchsorted(mark_times[:marks], until, side="right")) - 1)
         s = mark_states[m]
         t = mark_times[m]
         keep = m * stride
