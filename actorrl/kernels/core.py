@@ -5,8 +5,8 @@ agent and sync round. Each call's own work is often a few hundred steps, so what
 costs before it starts matters: numba checks the type of every argument (about 0.15 µs
 an array) and unboxes it. Here the agent's twenty tables travel as one
 :class:`AgentTables` struct (a numba structref: one pointer to unbox, the arrays shared
-with the Python objects that hold them), and :func:`entry` hands out the compiled
-function for the struct's type, which skips the per-call type dispatch: a call costs
+with the Python objects that hold them), and :func:`entries` hands out the compiled
+functions for the struct's type, which skips the per-call type dispatch: a call costs
 about 0.5 µs instead of 3.5 µs. The kernels below only unpack the struct and call the
 chunk kernels, so every engine still runs the same steps.
 """
@@ -14,6 +14,7 @@ chunk kernels, so every engine still runs the same steps.
 from __future__ import annotations
 
 from collections.abc import Callable
+from typing import NamedTuple
 
 import numba as nb
 import numpy as np
@@ -105,20 +106,33 @@ def begin_epoch(t, policy: np.ndarray, visits: np.ndarray) -> None:
     t.epoch_visits[:] = 0
 
 
-_entries: dict[tuple, Callable] = {}
+class Entries(NamedTuple):
+    """The compiled entries of this module's kernels for one struct type."""
+
+    advance: Callable
+    cut: Callable
+    cut_and_take: Callable
+    begin_epoch: Callable
 
 
-def entry(kernel, *arguments) -> Callable:
-    """``kernel``'s compiled function for the types of ``arguments`` (compiled or loaded
-    from the cache the first time), called without numba's type dispatch.
+_entries: dict[types.Type, Entries] = {}
+
+
+def entries(t: AgentTables) -> Entries:
+    """The kernels' compiled entries for ``t``'s struct type (compiled or loaded from the
+    cache the first time), called without numba's type dispatch.
 
     Nothing checks the arguments of such a call: an array of another dtype or layout
-    would be misread. Only pass what is built to have these exact types (this module's
-    struct, floats, arrays made with ``np.ascontiguousarray(..., dtype=...)``).
+    would be misread. Their other arguments are floats, and for ``begin_epoch`` arrays
+    of the struct's ``policy`` and ``epoch_start`` types (made so with
+    ``np.ascontiguousarray(..., dtype=np.int64)``).
     """
-    signature = tuple(nb.typeof(argument) for argument in arguments)
-    key = (kernel, signature)
-    function = _entries.get(key)
-    if function is None:
-        function = _entries[key] = kernel.compile(signature)
-    return function
+    kind = nb.typeof(t)
+    found = _entries.get(kind)
+    if found is None:
+        f8 = types.float64
+        policy, visits = kind.field_dict["policy"], kind.field_dict["epoch_start"]
+        found = _entries[kind] = Entries(
+            advance.compile((kind, f8, f8)), cut.compile((kind, f8)),
+            cut_and_take.compile((kind, f8)), begin_epoch.compile((kind, policy, visits)))
+    return found

@@ -124,11 +124,8 @@ class AgentCore:
             transitions=self.delta_transitions, reward_sums=self.delta_rewards,
             touched=self.touched, checkpoints=self.checkpoints, progress=self.progress_log,
             regret=self.regret, pseudo_regret=self.pseudo_regret)
-        self._advance = core.entry(core.advance, self.tables, 0.0, 0.0)
-        self._cut = core.entry(core.cut, self.tables, 0.0)
-        self._cut_and_take = core.entry(core.cut_and_take, self.tables, 0.0)
-        self._begin = core.entry(core.begin_epoch, self.tables, self.policy,
-                                 self.epoch_start)
+        self._advance, self._cut, self._cut_and_take, self._begin = core.entries(
+            self.tables)
 
     @property
     def trigger_scale(self) -> int:

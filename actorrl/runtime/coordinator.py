@@ -340,8 +340,11 @@ class Coordinator(PooledSamples):
         return boundary
 
     async def _collect_counts(self) -> None:
-        for counts in await self._gather(list(self.everyone), msg.Counts):
-            self._add(counts)
+        uploads = await self._gather(list(self.everyone), msg.Counts)
+        if uploads:  # one compiled call for all: the same sums, added in the same order
+            rows, pairs, sums = (np.concatenate(arrays) for arrays in
+                                 zip(*map(msg.count_arrays, uploads), strict=True))
+            self.counts.add(rows, pairs, sums, sum(counts.steps for counts in uploads))
 
     async def _finish(self, stops: dict[int, float]) -> None:
         """End the run: every live agent keeps its steps by its stop (ticks) and reports."""
@@ -380,7 +383,8 @@ class Coordinator(PooledSamples):
         return len(self.everyone) if self.log.lost else None
 
     async def _announce(self, time: float, fleet: int | None) -> None:
-        announcement = msg.Policy(self.epoch, time, self.log.policies[-1],
+        # the policy as the agents hold it (int64): converted once, not by every agent
+        announcement = msg.Policy(self.epoch, time, self.log.policies[-1].astype(np.int64),
                                   self.counts.visits.copy(), fleet)
         await self.transport.broadcast(self.everyone, announcement)
 

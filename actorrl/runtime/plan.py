@@ -118,11 +118,13 @@ class RunPlan(msgspec.Struct, frozen=True, kw_only=True):
             return sum(shares), shares[agent]
         return self.agents, 1
 
-    def agent(self, index: int, env: Environment, transport: Transport, clock) -> AgentActor:
+    def agent(self, index: int, env: Environment, transport: Transport, clock,
+              grid: TimeGrid | None = None) -> AgentActor:
+        """Agent ``index``'s actor (``grid``: the run's :attr:`grid`, if built already)."""
         scale, share = self.trigger(index)
         return AgentActor(index, env, self.seed, self.duration_kind, self.speeds[index],
                           self.sigma, scale, share, np.array(self.checkpoints),
-                          report_steps=self.interleaved, grid=self.grid,
+                          report_steps=self.interleaved, grid=grid or self.grid,
                           fleet_trigger=not self.speed_aware, transport=transport, clock=clock)
 
     def coordinator(self, transport: Transport, agent_timeout: float | None = None

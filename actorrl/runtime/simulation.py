@@ -34,7 +34,8 @@ async def _run_in_process(plan: RunPlan) -> SimulationResult:
     transport = QueueTransport(plan.agents, protocol=not plan.interleaved)
     clock = VirtualClock()
     env = plan.environment()
-    actors = [plan.agent(i, env, transport, clock) for i in range(plan.agents)]
+    grid = plan.grid
+    actors = [plan.agent(i, env, transport, clock, grid) for i in range(plan.agents)]
     coordinator = plan.coordinator(transport)
     tasks = [asyncio.create_task(actor.run()) for actor in actors]
     log = await coordinator.run()

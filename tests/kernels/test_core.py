@@ -113,7 +113,7 @@ def test_an_entry_computes_what_the_dispatcher_computes():
     a, b = _agent(riverswim(6), seed=1), _agent(riverswim(6), seed=1)
     for agent in (a, b):
         agent.begin_epoch(0, np.zeros(6, dtype=np.int64), np.zeros((6, 2), dtype=np.int64))
-    entry = core.entry(core.advance, a.tables, 0.0, 0.0)
-    assert entry is core.entry(core.advance, b.tables, 0.0, 0.0)  # one per type
+    entry = core.entries(a.tables).advance
+    assert entry is core.entries(b.tables).advance  # one per type
     assert entry(a.tables, 300.0, 0.0) == core.advance(b.tables, 300.0, 0.0)
     _assert_equal(a, b)
