@@ -103,3 +103,16 @@ async def test_uploads_are_sized_in_batches_exactly():
             assert transport.accounting.bytes["counts"] == sum(map(len, map(msg.encode, sent)))
     assert transport.accounting.messages["counts"] == len(sent)
     assert transport.accounting.bytes["counts"] == sum(len(msg.encode(m)) for m in sent)
+
+
+def test_a_mailbox_serves_a_consumer_on_a_later_event_loop():
+    """The mailbox keeps its consumer's loop; once that loop is closed, a wait on a new
+    loop uses the new one."""
+    box: Mailbox[int] = Mailbox()
+
+    async def take() -> int:
+        asyncio.get_running_loop().call_soon(box.put, 7)
+        return await box.get()
+
+    assert asyncio.run(take()) == 7
+    assert asyncio.run(take()) == 7

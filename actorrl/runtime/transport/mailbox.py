@@ -12,11 +12,13 @@ T = TypeVar("T")
 class Mailbox(Generic[T]):
     """FIFO delivery to exactly one awaiting consumer."""
 
-    __slots__ = ("_items", "_waiter")
+    __slots__ = ("_items", "_loop", "_waiter")
 
     def __init__(self) -> None:
         self._items: deque[T] = deque()
         self._waiter: asyncio.Future[None] | None = None
+        # the consumer's loop, looked up once (Python 3.11's lookup makes a system call)
+        self._loop: asyncio.AbstractEventLoop | None = None
 
     def put(self, item: T) -> None:
         self._items.append(item)
@@ -30,7 +32,10 @@ class Mailbox(Generic[T]):
         if not self._items:
             if self._waiter is not None:
                 raise RuntimeError("a Mailbox has a single consumer")
-            waiter = self._waiter = asyncio.get_running_loop().create_future()
+            loop = self._loop
+            if loop is None or loop.is_closed():
+                loop = self._loop = asyncio.get_running_loop()
+            waiter = self._waiter = loop.create_future()
             try:
                 await waiter
             finally:  # cancelled (a timeout): the next get may wait again
