@@ -276,9 +276,11 @@ class AgentActor(AgentCore):
         send = self.transport.to_coordinator
         realtime = self.clock.realtime
         ticks = self.grid.ticks  # messages carry times on the grid: exact ticks back
+        advance, pause, policy = msg.Advance, msg.Pause, msg.Policy
         while True:
             message = await receive()
-            if type(message) is msg.Advance:
+            kind = type(message)
+            if kind is advance:
                 until = ticks(message.until)
                 self.advance(until, ticks(message.final))
                 if realtime:
@@ -287,14 +289,14 @@ class AgentActor(AgentCore):
                     await send(self.cut_and_take(until)[1])
                 else:
                     await send(self.progress())
-            elif type(message) is msg.Pause:
+            elif kind is pause:
                 if message.epoch != self.answered[0]:
                     kept, counts = self.cut_and_take(ticks(message.until))
                     self.answered = (message.epoch,
                                      [self.sync_request(), counts] if kept else [counts])
                 for reply in self.answered[1]:  # a pause sent again (reconnection): same answer
                     await send(reply)
-            elif type(message) is msg.Policy:
+            elif kind is policy:
                 if message.epoch > self.epoch or not self.policies_seen:
                     self.policies_seen = True  # a re-sent policy (reconnection) is ignored
                     self.begin_epoch(message.epoch, message.policy, message.visits,

@@ -342,9 +342,11 @@ class Coordinator(PooledSamples):
     async def _collect_counts(self) -> None:
         uploads = await self._gather(list(self.everyone), msg.Counts)
         if uploads:  # one compiled call for all: the same sums, added in the same order
-            rows, pairs, sums = (np.concatenate(arrays) for arrays in
-                                 zip(*map(msg.count_arrays, uploads), strict=True))
-            self.counts.add(rows, pairs, sums, sum(counts.steps for counts in uploads))
+            tables = [msg.count_arrays(counts) for counts in uploads]
+            self.counts.add(np.concatenate([rows for rows, _, _ in tables]),
+                            np.concatenate([pairs for _, pairs, _ in tables]),
+                            np.concatenate([sums for _, _, sums in tables]),
+                            sum(counts.steps for counts in uploads))
 
     async def _finish(self, stops: dict[int, float]) -> None:
         """End the run: every live agent keeps its steps by its stop (ticks) and reports."""
