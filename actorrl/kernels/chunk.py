@@ -76,6 +76,7 @@ def run_chunk(
     policy: np.ndarray,
     epoch_start: np.ndarray,
     epoch_visits: np.ndarray,
+    visited: np.ndarray,
     trigger_scale: int,
     trigger_share: int,
     ints: np.ndarray,
@@ -101,7 +102,9 @@ def run_chunk(
     when ``epoch_visits[s, a] * trigger_scale >= max(1, N_k(s, a)) * trigger_share``
     for the pair it visited (dist-UCRL: scale ``M``, share 1; a scale of
     0 never triggers); integers, so the comparison is exact. ``epoch_visits`` counts the
-    epoch's tentative visits in place. ``touched`` lists the step-table entries counted
+    epoch's tentative visits in place; ``visited`` lists the pairs it made non-zero
+    (``visited[0]`` of them, flat indices ``s A + a`` from ``visited[1]``), so that a
+    new epoch clears those only. ``touched`` lists the step-table entries counted
     since the last upload (:func:`new_touched`).
     """
     mark = touched.shape[0] // 2 + 1  # see new_touched
@@ -132,6 +135,7 @@ def run_chunk(
     realized = progress[2]
     expected = progress[3]
     n_check = checkpoints.shape[0]
+    n_actions = epoch_visits.shape[1]
     capacity = mark_states.shape[0] * stride
     due = (stride - k % stride) % stride  # steps before the next mark (0: this one)
     status = REACHED
@@ -169,6 +173,9 @@ def run_chunk(
         realized += r
         expected += mean_rewards[s, a]
         epoch_visits[s, a] += 1
+        if epoch_visits[s, a] == 1:
+            visited[0] += 1
+            visited[visited[0]] = s * n_actions + a
         triggers = trigger_scale > 0 and (
             epoch_visits[s, a] * trigger_scale >= max(1, epoch_start[s, a]) * trigger_share
         )

@@ -27,7 +27,7 @@ FIELDS = (
     # the environment's step table (shared by every agent of a run)
     "offsets", "next_states", "cdf", "mean_rewards", "bernoulli", "gain",
     # the agent's epoch: its policy, N_k, its visits, its trigger's (scale, share)
-    "policy", "epoch_start", "epoch_visits", "trigger",
+    "policy", "epoch_start", "epoch_visits", "visited", "trigger",
     # position, undo buffer, samples not uploaded yet, regret records
     "ints", "floats", "stride", "mark_states", "mark_times", "transitions", "reward_sums",
     "touched", "checkpoints", "progress", "regret", "pseudo_regret",
@@ -51,12 +51,12 @@ structref.define_proxy(AgentTables, AgentTablesType, list(FIELDS))
 
 @nb.njit(cache=True)
 def _new(offsets, next_states, cdf, mean_rewards, bernoulli, gain, policy, epoch_start,
-         epoch_visits, trigger, ints, floats, stride, mark_states, mark_times, transitions,
-         reward_sums, touched, checkpoints, progress, regret, pseudo_regret):
+         epoch_visits, visited, trigger, ints, floats, stride, mark_states, mark_times,
+         transitions, reward_sums, touched, checkpoints, progress, regret, pseudo_regret):
     return AgentTables(offsets, next_states, cdf, mean_rewards, bernoulli, gain, policy,
-                       epoch_start, epoch_visits, trigger, ints, floats, stride, mark_states,
-                       mark_times, transitions, reward_sums, touched, checkpoints, progress,
-                       regret, pseudo_regret)
+                       epoch_start, epoch_visits, visited, trigger, ints, floats, stride,
+                       mark_states, mark_times, transitions, reward_sums, touched,
+                       checkpoints, progress, regret, pseudo_regret)
 
 
 def tables(**arrays) -> AgentTables:
@@ -70,7 +70,8 @@ def advance(t, until: float, final: float) -> int:
     """:func:`~actorrl.kernels.chunk.run_chunk` of the agent: its stop reason."""
     return chunk.run_chunk(
         t.offsets, t.next_states, t.cdf, t.mean_rewards, t.bernoulli, t.policy,
-        t.epoch_start, t.epoch_visits, t.trigger[0], t.trigger[1], t.ints, t.floats,
+        t.epoch_start, t.epoch_visits, t.visited, t.trigger[0], t.trigger[1], t.ints,
+        t.floats,
         until, final, t.stride, t.mark_states, t.mark_times, t.transitions,
         t.reward_sums, t.touched, t.gain, t.checkpoints, t.progress, t.regret,
         t.pseudo_regret)
@@ -100,10 +101,15 @@ def cut_and_take(t, until: float):
 
 @nb.njit(cache=True)
 def begin_epoch(t, policy: np.ndarray, visits: np.ndarray) -> None:
-    """Copy an epoch's policy and ``N_k`` in, and clear the epoch's visits."""
-    t.policy[:] = policy
-    t.epoch_start[:] = visits
-    t.epoch_visits[:] = 0
+    """Take an epoch's policy and ``N_k`` (the arrays themselves: they are only read),
+    and clear the epoch's visits (the pairs it listed, not all of them)."""
+    t.policy = policy
+    t.epoch_start = visits
+    n_actions = t.epoch_visits.shape[1]
+    for k in range(1, t.visited[0] + 1):
+        pair = t.visited[k]
+        t.epoch_visits[pair // n_actions, pair % n_actions] = 0
+    t.visited[0] = 0
 
 
 class Entries(NamedTuple):

@@ -97,6 +97,7 @@ class AgentCore:
         self.policy = np.zeros(s, dtype=np.int64)
         self.epoch_start = np.zeros((s, a), dtype=np.int64)
         self.epoch_visits = np.zeros((s, a), dtype=np.int64)
+        self.visited = np.zeros(s * a + 1, dtype=np.int64)  # the pairs epoch_visits counts
         self.epoch = 0
         # the samples not uploaded yet (tentative ones included until a cut), counted by
         # step-table entry: memory for the MDP's non-zeros, not S x A x S
@@ -119,6 +120,7 @@ class AgentCore:
             offsets=env.offsets, next_states=env.next_states, cdf=env.cdf,
             mean_rewards=env.mean_rewards, bernoulli=env.bernoulli, gain=env.gain,
             policy=self.policy, epoch_start=self.epoch_start, epoch_visits=self.epoch_visits,
+            visited=self.visited,
             trigger=self.trigger, ints=self.ints, floats=self.floats,
             stride=self.stride, mark_states=self.mark_states, mark_times=self.mark_times,
             transitions=self.delta_transitions, reward_sums=self.delta_rewards,
@@ -142,8 +144,9 @@ class AgentCore:
         return int(self.trigger[1])
 
     def begin_epoch(self, epoch: int, policy, visits, agents: int | None = None) -> None:
-        """Start epoch ``epoch`` with its policy and ``N_k`` (arrays or nested lists);
-        ``agents``, when given, is the fleet's new size for the paper's trigger."""
+        """Start epoch ``epoch`` with its policy and ``N_k`` (arrays or nested lists; the
+        arrays are kept, not copied, and must not change after); ``agents``, when
+        given, is the fleet's new size for the paper's trigger."""
         if agents is not None and self.fleet_trigger:
             self.trigger[0] = agents
         policy = np.ascontiguousarray(policy, dtype=np.int64)
@@ -154,6 +157,7 @@ class AgentCore:
                 f"{visits.shape} do not fit an MDP of {self.epoch_start.shape} pairs")
         self.epoch = epoch
         self._begin(self.tables, policy, visits)
+        self.policy, self.epoch_start = policy, visits  # the struct's, read only
         self.trigger_time = None
 
     def advance(self, until: float, final: float = 0.0) -> None:

@@ -184,13 +184,20 @@ def decode(data: bytes) -> AnyMessage:
     return _decoder.decode(data)
 
 
-_POWERS_OF_TEN = 10 ** np.arange(1, 19, dtype=np.int64)
-
-
 def _digits(values: np.ndarray) -> int:
     """The total number of decimal digits of non-negative integers."""
-    return int(values.size + np.searchsorted(_POWERS_OF_TEN, values.ravel(),
-                                             side="right").sum())
+    return int(_digit_count(np.ascontiguousarray(values, dtype=np.int64).reshape(-1)))
+
+
+@nb.njit(cache=True)
+def _digit_count(values: np.ndarray) -> int:
+    total = 0
+    for x in values:
+        total += 1
+        while x >= 10:
+            x //= 10
+            total += 1
+    return total
 
 
 def _table(rows, width: int) -> np.ndarray:
@@ -205,6 +212,20 @@ def _lists_chars(tables: list[np.ndarray]) -> int:
     rows = np.concatenate(tables)
     lists = sum(1 for t in tables if len(t))  # a non-empty list: n rows, n - 1 commas
     return rows.shape[0] * (rows.shape[1] + 2) - lists + _digits(rows)
+
+
+def encoded_size(message: Message) -> int:
+    """``len(encode(message))``; a :class:`Policy` of arrays is sized without encoding
+    its tables (their digits are counted, vectorised)."""
+    if type(message) is not Policy or not isinstance(message.visits, np.ndarray):
+        return len(_encoder.encode(message))
+    assert isinstance(message, Policy)
+    policy = _table(message.policy, 1).ravel()
+    visits = message.visits
+    bare = Policy(message.epoch, message.time, [], [], message.agents)
+    size = len(_encoder.encode(bare)) + _digits(policy) + max(0, len(policy) - 1)
+    return size + (_lists_chars([visits]) if visits.ndim == 2 and len(visits) else
+                   len(_encoder.encode(visits)) - 2)
 
 
 def encoded_counts_size(batch: list[Counts]) -> int:

@@ -86,3 +86,18 @@ _counts = st.builds(
 @given(batch=st.lists(_counts, max_size=6))
 def test_the_counted_size_of_uploads_is_their_encoded_size(batch):
     assert msg.encoded_counts_size(batch) == sum(len(msg.encode(m)) for m in batch)
+
+
+@settings(max_examples=100, deadline=None)
+@given(epoch=st.integers(0, msg.MAX_INT), time=st.floats(0.0, 1e12),
+       agents=st.none() | st.integers(0, 10**6),
+       tables=st.tuples(st.integers(0, 30), st.integers(1, 6)).flatmap(
+           lambda shape: st.tuples(
+               arrays(np.int64, shape[0], elements=st.integers(0, shape[1] - 1)),
+               arrays(np.int64, shape, elements=st.integers(0, msg.MAX_INT)))))
+def test_the_counted_size_of_a_policy_is_its_encoded_size(epoch, time, agents, tables):
+    policy, visits = tables
+    announcement = msg.Policy(epoch, time, policy, visits, agents)
+    assert msg.encoded_size(announcement) == len(msg.encode(announcement))
+    for other in EXAMPLES:
+        assert msg.encoded_size(other) == len(msg.encode(other))

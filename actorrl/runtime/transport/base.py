@@ -12,7 +12,13 @@ from collections import Counter
 from collections.abc import Awaitable, Callable
 from functools import partial
 
-from actorrl.runtime.messages import AnyMessage, Counts, Message, encode, encoded_counts_size
+from actorrl.runtime.messages import (
+    AnyMessage,
+    Counts,
+    Message,
+    encoded_counts_size,
+    encoded_size,
+)
 
 
 class Accounting:
@@ -79,7 +85,7 @@ class Accounting:
                     self._size_uploads()
                 return
             if message is not self._last:
-                self._last, self._last_size = message, len(encode(message))
+                self._last, self._last_size = message, encoded_size(message)
             size = self._last_size
         self.messages[message.KIND] += copies
         self._bytes[message.KIND] += size * copies
