@@ -280,11 +280,9 @@ class AgentActor(AgentCore):
         send = self.transport.to_coordinator
         realtime = self.clock.realtime
         ticks = self.grid.ticks  # messages carry times on the grid: exact ticks back
-        advance, pause, policy = msg.Advance, msg.Pause, msg.Policy
         while True:
             message = await receive()
-            kind = type(message)
-            if kind is advance:
+            if type(message) is msg.Advance:
                 until = ticks(message.until)
                 self.advance(until, ticks(message.final))
                 if realtime:
@@ -293,14 +291,14 @@ class AgentActor(AgentCore):
                     await send(self.cut_and_take(until)[1])
                 else:
                     await send(self.progress())
-            elif kind is pause:
+            elif type(message) is msg.Pause:
                 if message.epoch != self.answered[0]:
                     kept, counts = self.cut_and_take(ticks(message.until))
                     self.answered = (message.epoch,
                                      [self.sync_request(), counts] if kept else [counts])
                 for reply in self.answered[1]:  # a pause sent again (reconnection): same answer
                     await send(reply)
-            elif kind is policy:
+            elif type(message) is msg.Policy:
                 if message.epoch > self.epoch or not self.policies_seen:
                     self.policies_seen = True  # a re-sent policy (reconnection) is ignored
                     self.begin_epoch(message.epoch, message.policy, message.visits,
