@@ -105,6 +105,13 @@ async def test_uploads_are_sized_in_batches_exactly():
     assert transport.accounting.bytes["counts"] == sum(len(msg.encode(m)) for m in sent)
 
 
+async def test_byte_counts_keep_the_kinds_in_their_order_of_sending():
+    transport = QueueTransport(1)
+    await transport.to_coordinator(msg.Counts(0, 0, 1, [(0, 0, 1, 1)], [(0, 0)], [0.5]))
+    await transport.to_coordinator(msg.SyncRequest(0, 0, 2.0))
+    assert list(transport.accounting.bytes) == ["counts", "sync_request"]
+
+
 def test_a_mailbox_serves_a_consumer_on_a_later_event_loop():
     """The mailbox keeps its consumer's loop; once that loop is closed, a wait on a new
     loop uses the new one."""

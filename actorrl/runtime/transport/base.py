@@ -80,6 +80,8 @@ class Accounting:
         if size is None:
             if type(message) is Counts and copies == 1:
                 self.messages[Counts.KIND] += 1
+                if Counts.KIND not in self._bytes:  # the kinds keep their order of sending
+                    self._bytes[Counts.KIND] = 0
                 self._uploads.append(message)
                 if len(self._uploads) >= self.PENDING:
                     self._size_uploads()
