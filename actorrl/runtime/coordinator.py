@@ -341,7 +341,9 @@ class Coordinator(PooledSamples):
 
     async def _collect_counts(self) -> None:
         uploads = await self._gather(list(self.everyone), msg.Counts)
-        if uploads:  # one compiled call for all: the same sums, added in the same order
+        if len(uploads) == 1:
+            self._add(uploads[0])
+        elif uploads:  # one compiled call for all: the same sums, added in the same order
             tables = [msg.count_arrays(counts) for counts in uploads]
             self.counts.add(np.concatenate([rows for rows, _, _ in tables]),
                             np.concatenate([pairs for _, pairs, _ in tables]),

@@ -214,18 +214,23 @@ def _lists_chars(tables: list[np.ndarray]) -> int:
     return rows.shape[0] * (rows.shape[1] + 2) - lists + _digits(rows)
 
 
+LARGE_TABLE = 512
+"""A :class:`Policy` whose visits hold more entries is sized without encoding it."""
+
+
 def encoded_size(message: Message) -> int:
-    """``len(encode(message))``; a :class:`Policy` of arrays is sized without encoding
-    its tables (their digits are counted, vectorised)."""
-    if type(message) is not Policy or not isinstance(message.visits, np.ndarray):
+    """``len(encode(message))``; a :class:`Policy` of large arrays is sized without
+    encoding its tables (their digits are counted, compiled)."""
+    visits = getattr(message, "visits", None)
+    if (type(message) is not Policy or not isinstance(visits, np.ndarray)
+            or visits.ndim != 2 or visits.size <= LARGE_TABLE):
         return len(_encoder.encode(message))
     assert isinstance(message, Policy)
     policy = _table(message.policy, 1).ravel()
-    visits = message.visits
     bare = Policy(message.epoch, message.time, [], [], message.agents)
-    size = len(_encoder.encode(bare)) + _digits(policy) + max(0, len(policy) - 1)
-    return size + (_lists_chars([visits]) if visits.ndim == 2 and len(visits) else
-                   len(_encoder.encode(visits)) - 2)
+    n, width = visits.shape  # n rows of "[v,...,v]" and n - 1 commas inside "[]"
+    return (len(_encoder.encode(bare)) + _digits(policy) + max(0, len(policy) - 1)
+            + n * (width + 2) - 1 + _digits(visits))
 
 
 def encoded_counts_size(batch: list[Counts]) -> int:

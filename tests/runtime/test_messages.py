@@ -91,7 +91,7 @@ def test_the_counted_size_of_uploads_is_their_encoded_size(batch):
 @settings(max_examples=100, deadline=None)
 @given(epoch=st.integers(0, msg.MAX_INT), time=st.floats(0.0, 1e12),
        agents=st.none() | st.integers(0, 10**6),
-       tables=st.tuples(st.integers(0, 30), st.integers(1, 6)).flatmap(
+       tables=st.tuples(st.integers(0, 200), st.integers(1, 6)).flatmap(
            lambda shape: st.tuples(
                arrays(np.int64, shape[0], elements=st.integers(0, shape[1] - 1)),
                arrays(np.int64, shape, elements=st.integers(0, msg.MAX_INT)))))
@@ -101,3 +101,15 @@ def test_the_counted_size_of_a_policy_is_its_encoded_size(epoch, time, agents, t
     assert msg.encoded_size(announcement) == len(msg.encode(announcement))
     for other in EXAMPLES:
         assert msg.encoded_size(other) == len(msg.encode(other))
+
+
+def test_a_large_policy_is_sized_exactly_without_encoding(monkeypatch):
+    rng = np.random.default_rng(5)
+    announcement = msg.Policy(41, 1234.5, rng.integers(0, 6, 400),
+                              rng.integers(0, 10**9, (400, 6)), 15)
+    expected = len(msg.encode(announcement))
+    encoded = []
+    monkeypatch.setattr(msg, "_encoder", msgspec.json.Encoder(
+        enc_hook=lambda obj: encoded.append(obj) or msg.encode_hook(obj)))
+    assert msg.encoded_size(announcement) == expected
+    assert encoded == []  # no table went through the encoder
