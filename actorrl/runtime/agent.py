@@ -53,6 +53,17 @@ class Environment:
         return self.mean_rewards.shape[1]
 
 
+def _carve(dtype, **shapes: tuple[int, ...]) -> dict[str, np.ndarray]:
+    """Zeroed C-contiguous arrays of these shapes, views of one block of ``dtype``."""
+    sizes = [math.prod(shape) for shape in shapes.values()]
+    block = np.zeros(sum(sizes), dtype=dtype)
+    views, start = {}, 0
+    for (name, shape), size in zip(shapes.items(), sizes, strict=True):
+        views[name] = block[start:start + size].reshape(shape)
+        start += size
+    return views
+
+
 class AgentCore:
     """Agent ``index``'s stepping, cut-back, counts and regret records.
 
@@ -81,32 +92,44 @@ class AgentCore:
         self.seed = seed
         self.env = env
         self.grid = grid
-        self.trigger = np.array([trigger_scale, trigger_share], dtype=np.int64)
+        s, a = env.n_states, env.n_actions
+        entries = env.next_states.shape[0]
+        # The tables the kernels update, in two blocks (one allocation each: an agent's
+        # round touches few cache lines, which matters in fleets of thousands).
+        ints = _carve(np.int64, ints=(chunk.N_INTS,), trigger=(2,), epoch_visits=(s, a),
+                      visited=(s * a + 1,), delta_transitions=(entries,),
+                      touched=(2 * entries + 1,))
+        floats = _carve(np.float64, floats=(chunk.N_FLOATS,), progress_log=(4,),
+                        delta_rewards=(s, a), regret=(len(checkpoints),),
+                        pseudo_regret=(len(checkpoints),))
+        self.trigger = ints["trigger"]
+        self.trigger[:] = trigger_scale, trigger_share
         # the paper's rule, whose scale is the fleet's size
         self.fleet_trigger = fleet_trigger and trigger_share == 1 and trigger_scale > 0
         self.report_steps = report_steps  # mod-UCRL2: the server checks every step
         self.checkpoints = grid.ticks_of(checkpoints)
-        s, a = env.n_states, env.n_actions
         first = initial_state(env.initial_cdf, seed, index)
-        self.ints = np.array([first, 0, index, seed, duration_kind, 0], dtype=np.int64)
-        self.floats = np.array([0.0, speed, sigma, 0.0, grid.step(speed)])
+        self.ints = ints["ints"]
+        self.ints[:] = first, 0, index, seed, duration_kind, 0
+        self.floats = floats["floats"]
+        self.floats[:] = 0.0, speed, sigma, 0.0, grid.step(speed)
         # the undo buffer's marks (mod-UCRL2's server reads every step: a mark each)
         self.stride = 1 if report_steps else chunk.STRIDE
         self.mark_states = np.empty(buffer_size or INITIAL_MARKS, dtype=np.int64)
         self.mark_times = np.empty(buffer_size or INITIAL_MARKS)
         self.policy = np.zeros(s, dtype=np.int64)
         self.epoch_start = np.zeros((s, a), dtype=np.int64)
-        self.epoch_visits = np.zeros((s, a), dtype=np.int64)
-        self.visited = np.zeros(s * a + 1, dtype=np.int64)  # the pairs epoch_visits counts
+        self.epoch_visits = ints["epoch_visits"]
+        self.visited = ints["visited"]  # the pairs epoch_visits counts
         self.epoch = 0
         # the samples not uploaded yet (tentative ones included until a cut), counted by
         # step-table entry: memory for the MDP's non-zeros, not S x A x S
-        self.delta_transitions = np.zeros(env.next_states.shape, dtype=np.int64)
-        self.touched = chunk.new_touched(env.next_states.shape[0])  # uploads: O(touched)
-        self.delta_rewards = np.zeros((s, a))
-        self.progress_log = np.zeros(4)
-        self.regret = np.zeros(len(checkpoints))
-        self.pseudo_regret = np.zeros(len(checkpoints))
+        self.delta_transitions = ints["delta_transitions"]
+        self.touched = ints["touched"]  # uploads in O(touched): chunk.new_touched
+        self.delta_rewards = floats["delta_rewards"]
+        self.progress_log = floats["progress_log"]
+        self.regret = floats["regret"]
+        self.pseudo_regret = floats["pseudo_regret"]
         self.trigger_time: float | None = None
         self.triggers = 0
         self.wasted_steps = 0
