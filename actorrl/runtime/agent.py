@@ -170,14 +170,14 @@ class AgentCore:
         """Start epoch ``epoch`` with its policy and ``N_k`` (arrays or nested lists; the
         arrays are kept, not copied, and must not change after); ``agents``, when
         given, is the fleet's new size for the paper's trigger."""
-        if agents is not None and self.fleet_trigger:
-            self.trigger[0] = agents
         policy = np.ascontiguousarray(policy, dtype=np.int64)
         visits = np.ascontiguousarray(visits, dtype=np.int64)
         if policy.shape != self.policy.shape or visits.shape != self.epoch_start.shape:
             raise ValueError(
                 f"agent {self.index}: a policy of shape {policy.shape} and visits of shape "
                 f"{visits.shape} do not fit an MDP of {self.epoch_start.shape} pairs")
+        if agents is not None and self.fleet_trigger:
+            self.trigger[0] = agents
         self.epoch = epoch
         self._begin(self.tables, policy, visits)
         self.policy, self.epoch_start = policy, visits  # the struct's, read only

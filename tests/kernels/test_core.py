@@ -105,8 +105,8 @@ def msg_equal(x, y) -> bool:
 def test_begin_epoch_refuses_tables_of_another_shape():
     a = _agent(riverswim(6), seed=0)
     with pytest.raises(ValueError, match="do not fit"):
-        a.begin_epoch(1, np.zeros(5, dtype=np.int64), np.zeros((6, 2), dtype=np.int64))
-    assert a.epoch == 0  # unchanged
+        a.begin_epoch(1, np.zeros(5, dtype=np.int64), np.zeros((6, 2), dtype=np.int64), 9)
+    assert a.epoch == 0 and a.trigger_scale == 2  # unchanged
 
 
 def test_an_entry_computes_what_the_dispatcher_computes():
