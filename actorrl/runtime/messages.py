@@ -235,7 +235,7 @@ def encoded_size(message: Message) -> int:
 
 def encoded_counts_size(batch: list[Counts]) -> int:
     """``sum(len(encode(m)) for m in batch)`` of :class:`Counts` messages, without
-    encoding them one by one: their integers' digits are counted (vectorised) and their
+    encoding them one by one: their integers' digits are counted (compiled) and their
     floats encoded in one list."""
     if not batch:
         return 0
