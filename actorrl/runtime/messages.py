@@ -226,7 +226,7 @@ def encoded_size(message: Message) -> int:
             or visits.ndim != 2 or visits.size <= LARGE_TABLE):
         return len(_encoder.encode(message))
     assert isinstance(message, Policy)
-    policy = _table(message.policy, 1).ravel()
+    policy = np.asarray(message.policy, dtype=np.int64)
     bare = Policy(message.epoch, message.time, [], [], message.agents)
     n, width = visits.shape  # n rows of "[v,...,v]" and n - 1 commas inside "[]"
     return (len(_encoder.encode(bare)) + _digits(policy) + max(0, len(policy) - 1)
