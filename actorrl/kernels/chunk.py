@@ -281,15 +281,18 @@ def take_touched(offsets: np.ndarray, next_states: np.ndarray, counts: np.ndarra
     (of the touched entries and their pairs, the only non-zero ones), the list emptied."""
     m = touched[0]
     mark = touched.shape[0] // 2 + 1
-    entries = np.sort(touched[1:m + 1])  # pair-major, next states increasing
+    entries = touched[1:m + 1]
+    entries.sort()  # in place: pair-major, next states increasing
+    owners = np.empty(m, dtype=np.int64)  # the pair of each entry, searched once
     n_rows = 0
     n_pairs = 0
     last_pair = -1
     for q in range(m):
         j = entries[q]
+        pair = np.searchsorted(offsets, j, side="right") - 1
+        owners[q] = pair
         if counts[j]:
             n_rows += 1
-            pair = np.searchsorted(offsets, j, side="right") - 1
             if pair != last_pair:
                 n_pairs += 1
                 last_pair = pair
@@ -303,7 +306,7 @@ def take_touched(offsets: np.ndarray, next_states: np.ndarray, counts: np.ndarra
     last_pair = -1
     for q in range(m):
         j = entries[q]
-        pair = np.searchsorted(offsets, j, side="right") - 1
+        pair = owners[q]
         s = pair // n_actions
         a = pair % n_actions
         count = counts[j]
@@ -323,8 +326,7 @@ def take_touched(offsets: np.ndarray, next_states: np.ndarray, counts: np.ndarra
         counts[j] = 0
         touched[mark + j] = 0
     for q in range(m):  # after the sums are read: a pair may own several entries
-        pair = np.searchsorted(offsets, entries[q], side="right") - 1
-        reward_sums[pair // n_actions, pair % n_actions] = 0.0
+        reward_sums[owners[q] // n_actions, owners[q] % n_actions] = 0.0
     touched[0] = 0
     return rows, pairs, sums, total
 

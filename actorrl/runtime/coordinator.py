@@ -252,16 +252,19 @@ class Coordinator(PooledSamples):
         waiting = set(agents).intersection(self.everyone)
         got: list[Reply] = []
         receive = self.transport.coordinator_receiver()
+        poll = self.transport.coordinator_poller()  # what was delivered already: no wait
         timeout = self.agent_timeout
         while waiting:
-            try:
-                if timeout is None:
-                    message = await receive()
-                else:
-                    message = await asyncio.wait_for(receive(), timeout)
-            except TimeoutError:
-                self._lose(waiting)
-                break
+            message = poll()
+            if message is None:
+                try:
+                    if timeout is None:
+                        message = await receive()
+                    else:
+                        message = await asyncio.wait_for(receive(), timeout)
+                except TimeoutError:
+                    self._lose(waiting)
+                    break
             if type(message) is kind and message.agent in waiting:
                 waiting.discard(message.agent)
                 got.append(message)

@@ -11,6 +11,7 @@ time (``res.control_messages``).
 
 from __future__ import annotations
 
+import operator
 from typing import TYPE_CHECKING, Annotated, ClassVar, Protocol
 
 import msgspec
@@ -202,16 +203,30 @@ def _digit_count(values: np.ndarray) -> int:
 
 def _table(rows, width: int) -> np.ndarray:
     """An array of integer rows as it is (in-process), or made from decoded lists."""
-    if isinstance(rows, np.ndarray):
+    if type(rows) is np.ndarray:
         return rows
     return np.asarray(rows, dtype=np.int64).reshape(-1, width)
 
 
-def _lists_chars(tables: list[np.ndarray]) -> int:
-    """What JSON lists of integer lists (one per table, its rows) add to ``[]`` each."""
-    rows = np.concatenate(tables)
-    lists = sum(1 for t in tables if len(t))  # a non-empty list: n rows, n - 1 commas
-    return rows.shape[0] * (rows.shape[1] + 2) - lists + _digits(rows)
+@nb.njit(cache=True)
+def _lists_chars(table: np.ndarray, lengths: np.ndarray) -> int:
+    """What JSON lists of integer lists add to ``[]`` each: ``table``'s rows split into
+    lists of ``lengths`` rows (``n`` rows ``[x,...,x]``, ``n - 1`` commas in each list)."""
+    n, width = table.shape
+    total = n * (width + 2) + _digit_count(table.reshape(-1))
+    for length in lengths:
+        if length:
+            total -= 1
+    return total
+
+
+@nb.njit(cache=True)
+def _counts_chars(heads, rows, row_lengths, pairs, pair_lengths) -> int:
+    """The characters that :class:`Counts` messages' integers add to the encoding of
+    ``Counts(0, 0, 0, [], [], [])``: the ``heads`` (epoch, agent, steps) of each, and
+    their ``rows`` and ``pairs`` (concatenated; ``*_lengths`` rows of each message)."""
+    return (_digit_count(heads.reshape(-1)) - heads.size + _lists_chars(rows, row_lengths)
+            + _lists_chars(pairs, pair_lengths))
 
 
 LARGE_TABLE = 512
@@ -235,21 +250,26 @@ def encoded_size(message: Message) -> int:
 
 def encoded_counts_size(batch: list[Counts]) -> int:
     """``sum(len(encode(m)) for m in batch)`` of :class:`Counts` messages, without
-    encoding them one by one: their integers' digits are counted (compiled) and their
-    floats encoded in one list."""
+    encoding them one by one: their integers' digits are counted (compiled, in one call)
+    and their floats encoded in one list."""
     if not batch:
         return 0
-    rows = [_table(m.transitions, 4) for m in batch]
-    pairs = [_table(m.pairs, 2) for m in batch]
-    sums = [m.reward_sums for m in batch]
-    heads = np.fromiter((x for m in batch for x in (m.epoch, m.agent, m.steps)),
-                        dtype=np.int64, count=3 * len(batch))
-    size = len(batch) * (_EMPTY_COUNTS - 3) + _digits(heads)
-    size += _lists_chars(rows) + _lists_chars(pairs)
+    epochs, agents, steps, row_lists, pair_lists, sums = zip(*map(_COUNTS_FIELDS, batch),
+                                                              strict=True)
+    rows = [_table(r, 4) for r in row_lists]
+    pairs = [_table(p, 2) for p in pair_lists]
+    heads = np.array((epochs, agents, steps), dtype=np.int64)
+    size = len(batch) * _EMPTY_COUNTS + int(_counts_chars(
+        heads, np.concatenate(rows, dtype=np.int64), np.fromiter(map(len, rows), np.int64),
+        np.concatenate(pairs, dtype=np.int64), np.fromiter(map(len, pairs), np.int64)))
     floats = np.concatenate(sums, dtype=np.float64)
     if len(floats):  # "[x,y,...]" of every float is 1 + (their chars and commas) + 1
         size += len(_encoder.encode(floats.tolist())) - 1 - sum(1 for s in sums if len(s))
     return size
+
+
+_COUNTS_FIELDS = operator.attrgetter("epoch", "agent", "steps", "transitions", "pairs",
+                                     "reward_sums")
 
 
 class Sparse(Protocol):
@@ -272,6 +292,8 @@ def count_arrays(message: Sparse) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """A :class:`Counts` message's ``[s, a, s_next, count]`` rows, ``[s, a]`` pairs and
     reward sums as arrays (decoded from the wire they are lists)."""
     rows, pairs, sums = message.transitions, message.pairs, message.reward_sums
+    if type(rows) is np.ndarray and type(pairs) is np.ndarray and type(sums) is np.ndarray:
+        return rows, pairs, sums  # in-process: the kernel's own arrays
     if isinstance(rows, np.ndarray):
         return rows, np.asarray(pairs), np.asarray(sums)
     return (np.asarray(rows, dtype=np.int64).reshape(-1, 4),

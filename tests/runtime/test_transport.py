@@ -25,6 +25,27 @@ async def test_mailbox_delivers_in_order_and_wakes_its_consumer():
     assert [await box.get() for _ in range(5)] == [0, 1, 2, 3, 4]
 
 
+async def test_mailbox_poll_takes_only_what_was_delivered():
+    box: Mailbox[int] = Mailbox()
+    assert box.poll() is None
+    consumer = asyncio.create_task(box.get())
+    await asyncio.sleep(0)
+    assert box.poll() is None and not consumer.done()  # a poll does not steal the wait
+    box.put(1)
+    box.put(2)
+    assert box.poll() == 1  # in order, taken: the waiting get has the next one
+    assert await consumer == 2
+    assert box.poll() is None and len(box) == 0
+
+
+async def test_the_queue_transport_polls_its_coordinator_mailbox():
+    transport = QueueTransport(2)
+    poll = transport.coordinator_poller()
+    assert poll() is None
+    await transport.to_coordinator(msg.SyncRequest(0, 1, 2.0))
+    assert poll() == msg.SyncRequest(0, 1, 2.0) and poll() is None
+
+
 async def test_mailbox_refuses_a_second_consumer():
     box: Mailbox[int] = Mailbox()
     first = asyncio.create_task(box.get())

@@ -126,7 +126,17 @@ class Transport(ABC):
         a transport may hand out something faster)."""
         return self.coordinator_inbox
 
+    def coordinator_poller(self) -> Callable[[], AnyMessage | None]:
+        """A callable returning the coordinator's next message if it was delivered
+        already, else None, without waiting (a transport that cannot tell always says
+        None: the coordinator then awaits :meth:`coordinator_receiver`)."""
+        return _nothing_yet
+
     def agent_receiver(self, agent: int) -> Callable[[], Awaitable[AnyMessage]]:
         """A callable awaiting ``agent``'s next message (:meth:`agent_inbox` bound to it;
         a transport may hand out something faster)."""
         return partial(self.agent_inbox, agent)
+
+
+def _nothing_yet() -> None:
+    return None

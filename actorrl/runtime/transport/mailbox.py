@@ -43,5 +43,10 @@ class Mailbox(Generic[T]):
                     self._waiter = None
         return self._items.popleft()
 
+    def poll(self) -> T | None:
+        """The next item if one is there (it is taken), else None: never waits."""
+        items = self._items
+        return items.popleft() if items else None
+
     def __len__(self) -> int:
         return len(self._items)

@@ -40,5 +40,8 @@ class QueueTransport(Transport):
     def coordinator_receiver(self) -> Callable[[], Awaitable[AnyMessage]]:
         return self._coordinator.get
 
+    def coordinator_poller(self) -> Callable[[], AnyMessage | None]:
+        return self._coordinator.poll
+
     def agent_receiver(self, agent: int) -> Callable[[], Awaitable[AnyMessage]]:
         return self._agents[agent].get
