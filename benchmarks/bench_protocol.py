@@ -6,13 +6,14 @@ RiverSwim-6, dist-UCRL, equal speeds. Prints, per agent and sync round, side by 
 in one run:
 
 - the actor runtime's whole cost and the reference engine's;
+- the agents' compiled calls (stepping, cut-backs, uploads, new epochs), timed inside
+  an actor run (the clock's own cost, about 0.1 µs a call, included), and the entry
+  cost those calls would have with nothing to do;
 - the *messaging floor*: the same number of exchanges (coordinator → every agent →
   coordinator) between the same number of asyncio tasks over the runtime's mailboxes,
   with no work done, on the event loop the runtime uses;
-- the floor of the compiled calls an agent makes each round (their entry cost, with
-  nothing to step or upload);
-- the stepping itself (the agents' steps, taken in one window each);
-- what is left: the Python that carries the protocol's messages and decisions.
+- what is left: the Python that carries the protocol's messages and decisions, and the
+  run's set-up (plan, agents, result).
 
 The last line is the actor/reference ratio that a runtime with no such Python at all
 would reach: a bound on what trimming that Python can give.
@@ -29,6 +30,7 @@ from timing import best_of_interleaved
 
 import actorrl
 from actorrl.envs import riverswim
+from actorrl.kernels import core
 from actorrl.runtime import simulation
 from actorrl.runtime.clock import VirtualClock
 from actorrl.runtime.plan import RunPlan
@@ -99,25 +101,27 @@ def _call_floor(plan: RunPlan, repeat: int = 20_000) -> dict[str, float]:
     return floor
 
 
-def _stepping(plan: RunPlan, steps: int, repeat: int) -> float:
-    """Seconds to take ``steps`` agent-steps in one window per agent (the run's final
-    policy, no trigger), spread over the run's agents."""
-    env = plan.environment()
-    policy = np.array([1] * env.n_states, dtype=np.int64)  # RiverSwim: swim right
-    visits = np.full((env.n_states, env.n_actions), 2**40, dtype=np.int64)
-    per_agent = steps // plan.agents
-    best = float("inf")
-    for _ in range(repeat):
-        agents = [plan.agent(i, env, QueueTransport(plan.agents), VirtualClock(), plan.grid)
-                  for i in range(plan.agents)]
-        for agent in agents:
-            agent.begin_epoch(1, policy, visits)
-        until = plan.grid.ticks(float(per_agent))
-        start = time.perf_counter()
-        for agent in agents:
-            agent.advance(until, until)
-        best = min(best, time.perf_counter() - start)
-    return best
+def _timed_calls(mdp, common: dict) -> float:
+    """Seconds an actor run spends in its agents' compiled calls."""
+    spent = [0.0]
+    clock = time.perf_counter
+    entries = core.entries
+
+    def timed(call):
+        def run(*args):
+            start = clock()
+            try:
+                return call(*args)
+            finally:
+                spent[0] += clock() - start
+        return run
+
+    core.entries = lambda t: core.Entries(*map(timed, entries(t)))
+    try:
+        actorrl.simulate(mdp, engine="actors", **common)
+    finally:
+        core.entries = entries
+    return spent[0]
 
 
 def main() -> None:
@@ -142,18 +146,17 @@ def main() -> None:
     advances = res.control_messages["advance"]
     call_floor = (advances * calls["advance"] + res.messages["pause"] * calls["cut_and_take"]
                   + res.messages["policy"] * calls["begin_epoch"])
-    steps = int(res.steps.sum()) + res.wasted_steps
-    stepping = _stepping(_plan(mdp, **common), steps, args.repeat)
-    glue = actors - floor - call_floor - stepping
+    compiled = min(_timed_calls(mdp, common) for _ in range(args.repeat))
+    glue = actors - floor - compiled
     per = 1e6 / (m * rounds)
     print(f"RiverSwim-6, dist-UCRL, M = {m}, T = {args.horizon:g}, best of {args.repeat}: "
           f"{rounds} rounds, {exchanges / rounds:.2f} exchanges per round")
     print(f"{'':<42} {'ms':>8} {'us/agent/round':>15}")
     for name, seconds in (("reference engine", reference), ("actor runtime", actors),
+                          ("  agents' compiled calls, in the run", compiled),
+                          ("    of which their entry with nothing to do", call_floor),
                           ("  messaging floor (mailboxes, no work)", floor),
-                          ("  compiled calls' entry floor", call_floor),
-                          ("  stepping (kept and wasted steps)", stepping),
-                          ("  protocol Python (the rest)", glue)):
+                          ("  protocol Python and set-up (the rest)", glue)):
         print(f"{name:<42} {seconds * 1e3:>8.1f} {seconds * per:>15.2f}")
     print(f"\nactors / reference: {reference / actors:.2f}x; with no protocol Python at all: "
           f"{reference / (actors - glue):.2f}x")

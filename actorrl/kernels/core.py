@@ -21,7 +21,7 @@ import numpy as np
 from numba.core import types
 from numba.experimental import structref
 
-from actorrl.kernels import chunk
+from actorrl.kernels import chunk, digits
 
 FIELDS = (
     # the environment's step table (shared by every agent of a run)
@@ -92,11 +92,14 @@ def cut(t, until: float) -> int:
 @nb.njit(cache=True)
 def cut_and_take(t, until: float):
     """:func:`~actorrl.kernels.chunk.cut_and_take` of the agent: ``(buffered, kept, rows,
-    pairs, sums, steps)``."""
-    return chunk.cut_and_take(
+    pairs, sums, steps, chars)``, with the upload's encoded length beyond the fixed part
+    (:func:`~actorrl.kernels.digits.counts_chars`)."""
+    buffered, keep, rows, pairs, sums, steps = chunk.cut_and_take(
         t.offsets, t.next_states, t.cdf, t.mean_rewards, t.bernoulli, t.policy, t.ints,
         t.floats, until, t.stride, t.mark_states, t.mark_times, t.transitions,
         t.reward_sums, t.checkpoints, t.progress, t.touched)
+    chars = digits.counts_chars(t.ints[chunk.AGENT], steps, rows, pairs, sums)
+    return buffered, keep, rows, pairs, sums, steps, chars
 
 
 @nb.njit(cache=True)
@@ -133,7 +136,7 @@ def entries(t: AgentTables) -> Entries:
     of the struct's ``policy`` and ``epoch_start`` types (made so with
     ``np.ascontiguousarray(..., dtype=np.int64)``).
     """
-    kind = nb.typeof(t)
+    kind = t._numba_type_  # what nb.typeof(t) finds, without its dispatch
     found = _entries.get(kind)
     if found is None:
         f8 = types.float64

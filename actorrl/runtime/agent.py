@@ -210,12 +210,14 @@ class AgentCore:
         buffered = int(self.ints[chunk.BUFFERED])
         return self._kept(buffered, self._cut(self.tables, until))
 
-    def cut_and_take(self, until: float) -> tuple[bool, msg.Counts]:
+    def cut_and_take(self, until: float) -> tuple[bool, msg.Counts, int | None]:
         """:meth:`cut`, then the samples not uploaded yet as a message (they are cleared),
-        in one compiled call."""
-        buffered, keep, rows, pairs, sums, steps = self._cut_and_take(self.tables, until)
-        return self._kept(buffered, keep), msg.Counts(self.epoch, self.index, steps, rows,
-                                                      pairs, sums)
+        in one compiled call; also the message's encoded size, counted by that call (None
+        where it could not be: reward sums that are not integers)."""
+        buffered, keep, rows, pairs, sums, steps, chars = self._cut_and_take(self.tables,
+                                                                             until)
+        counts = msg.Counts(self.epoch, self.index, steps, rows, pairs, sums)
+        return self._kept(buffered, keep), counts, msg.counts_size(counts, chars)
 
     def _kept(self, buffered: int, keep: int) -> bool:
         self.wasted_steps += buffered - keep
@@ -295,7 +297,9 @@ class AgentActor(AgentCore):
         self.transport = transport
         self.clock = clock
         self.policies_seen = False
-        self.answered: tuple[int, list[msg.SyncRequest | msg.Counts]] = (-1, [])
+        # the last pause's epoch and replies (with their sizes when known)
+        self.answered: tuple[int, list[tuple[msg.SyncRequest | msg.Counts, int | None]]] = (
+            -1, [])
 
     async def run(self) -> None:
         """Serve messages until :class:`~actorrl.runtime.messages.Finish`."""
@@ -311,16 +315,17 @@ class AgentActor(AgentCore):
                 if realtime:
                     await self.clock.wait_until(message.until)
                 if message.upload:
-                    await send(self.cut_and_take(until)[1])
+                    _, counts, size = self.cut_and_take(until)
+                    await send(counts, size)
                 else:
                     await send(self.progress())
             elif type(message) is msg.Pause:
                 if message.epoch != self.answered[0]:
-                    kept, counts = self.cut_and_take(ticks(message.until))
-                    self.answered = (message.epoch,
-                                     [self.sync_request(), counts] if kept else [counts])
-                for reply in self.answered[1]:  # a pause sent again (reconnection): same answer
-                    await send(reply)
+                    kept, counts, size = self.cut_and_take(ticks(message.until))
+                    self.answered = (message.epoch, [(self.sync_request(), None), (counts, size)]
+                                     if kept else [(counts, size)])
+                for reply, size in self.answered[1]:  # a pause sent again: the same answer
+                    await send(reply, size)
             elif type(message) is msg.Policy:
                 if message.epoch > self.epoch or not self.policies_seen:
                     self.policies_seen = True  # a re-sent policy (reconnection) is ignored

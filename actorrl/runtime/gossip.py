@@ -169,7 +169,7 @@ class Peer(AgentCore, PooledSamples):
 
     def _pause(self, now: float) -> None:
         self.stop = now
-        kept, own = self.cut_and_take(now)
+        kept, own, _ = self.cut_and_take(now)
         # it requested the sync (a kept trigger has a time)
         if kept and self.trigger_time is not None and self.trigger_time < self.horizon_ticks:
             request = self.sync_request()

@@ -18,6 +18,8 @@ import msgspec
 import numba as nb
 import numpy as np
 
+from actorrl.kernels import digits
+
 MAX_INT = 2**53 - 1
 """The largest integer a message carries (JSON's safe integers): no count can overflow."""
 
@@ -175,6 +177,14 @@ _decoder = msgspec.json.Decoder(AnyMessage)
 _EMPTY_COUNTS = len(_encoder.encode(Counts(0, 0, 0, [], [], [])))
 
 
+def counts_size(counts: Counts, chars: int) -> int | None:
+    """``len(encode(counts))`` from :func:`~actorrl.kernels.digits.counts_chars` of its
+    tables (None where those could not be counted: ``chars`` is -1)."""
+    if chars < 0:
+        return None
+    return _EMPTY_COUNTS + chars + len(str(counts.epoch)) - 1
+
+
 def encode(message: Message) -> bytes:
     """The wire form of ``message``."""
     return _encoder.encode(message)
@@ -187,18 +197,7 @@ def decode(data: bytes) -> AnyMessage:
 
 def _digits(values: np.ndarray) -> int:
     """The total number of decimal digits of non-negative integers."""
-    return int(_digit_count(np.ascontiguousarray(values, dtype=np.int64).reshape(-1)))
-
-
-@nb.njit(cache=True)
-def _digit_count(values: np.ndarray) -> int:
-    total = 0
-    for x in values:
-        total += 1
-        while x >= 10:
-            x //= 10
-            total += 1
-    return total
+    return int(digits.digit_count(np.ascontiguousarray(values, dtype=np.int64).reshape(-1)))
 
 
 def _table(rows, width: int) -> np.ndarray:
@@ -209,24 +208,12 @@ def _table(rows, width: int) -> np.ndarray:
 
 
 @nb.njit(cache=True)
-def _lists_chars(table: np.ndarray, lengths: np.ndarray) -> int:
-    """What JSON lists of integer lists add to ``[]`` each: ``table``'s rows split into
-    lists of ``lengths`` rows (``n`` rows ``[x,...,x]``, ``n - 1`` commas in each list)."""
-    n, width = table.shape
-    total = n * (width + 2) + _digit_count(table.reshape(-1))
-    for length in lengths:
-        if length:
-            total -= 1
-    return total
-
-
-@nb.njit(cache=True)
 def _counts_chars(heads, rows, row_lengths, pairs, pair_lengths) -> int:
     """The characters that :class:`Counts` messages' integers add to the encoding of
     ``Counts(0, 0, 0, [], [], [])``: the ``heads`` (epoch, agent, steps) of each, and
     their ``rows`` and ``pairs`` (concatenated; ``*_lengths`` rows of each message)."""
-    return (_digit_count(heads.reshape(-1)) - heads.size + _lists_chars(rows, row_lengths)
-            + _lists_chars(pairs, pair_lengths))
+    return (digits.digit_count(heads.reshape(-1)) - heads.size
+            + digits.lists_chars(rows, row_lengths) + digits.lists_chars(pairs, pair_lengths))
 
 
 LARGE_TABLE = 512

@@ -98,9 +98,6 @@ class RunPlan(msgspec.Struct, frozen=True, kw_only=True):
     def n_actions(self) -> int:
         return len(self.rewards[0])
 
-    def _step_table(self) -> tuple[np.ndarray, np.ndarray]:
-        env = self.environment()
-        return env.offsets, env.next_states
 
     def environment(self) -> Environment:
         return Environment.build(self.transitions, self.rewards, self.initial,
@@ -127,8 +124,11 @@ class RunPlan(msgspec.Struct, frozen=True, kw_only=True):
                           report_steps=self.interleaved, grid=grid or self.grid,
                           fleet_trigger=not self.speed_aware, transport=transport, clock=clock)
 
-    def coordinator(self, transport: Transport, agent_timeout: float | None = None
-                    ) -> Coordinator:
+    def coordinator(self, transport: Transport, agent_timeout: float | None = None,
+                    env: Environment | None = None) -> Coordinator:
+        """The run's coordinator (``env``: the run's :meth:`environment`, if built
+        already: the coordinator pools counts by the entries of its step table)."""
+        env = env or self.environment()
         return Coordinator(
             self.n_states, self.n_actions, self.agents, self.horizon, transport,
             grid=self.grid, latency=self.latency,
@@ -136,7 +136,7 @@ class RunPlan(msgspec.Struct, frozen=True, kw_only=True):
             interleaved=self.interleaved, max_evi_iterations=self.max_evi_iterations,
             agent_timeout=agent_timeout, learner=registry.get(self.learner),
             learner_params=self.learner_params, seed=self.seed,
-            step_table=self._step_table(),
+            step_table=(env.offsets, env.next_states),
         )
 
     def result(self, log: SyncLog, accounting: Accounting, server_triggers: list[int],

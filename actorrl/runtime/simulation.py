@@ -36,7 +36,7 @@ async def _run_in_process(plan: RunPlan) -> SimulationResult:
     env = plan.environment()
     grid = plan.grid
     actors = [plan.agent(i, env, transport, clock, grid) for i in range(plan.agents)]
-    coordinator = plan.coordinator(transport)
+    coordinator = plan.coordinator(transport, env=env)
     tasks = [asyncio.create_task(actor.run()) for actor in actors]
     log = await coordinator.run()
     await asyncio.gather(*tasks)

@@ -534,7 +534,7 @@ class Ledger:
         for k in range(epoch):
             peer.begin_epoch(k, snapshot.policies[k], snapshot.visits[k])
             peer.advance(sync_times[k])
-            kept, _ = peer.cut_and_take(sync_times[k])
+            kept, _, _ = peer.cut_and_take(sync_times[k])
             if kept:
                 peer.sync_request()
         if (int(peer.ints[STATE]) != snapshot.state[me]

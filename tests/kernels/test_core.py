@@ -11,6 +11,7 @@ from hypothesis import strategies as st
 from actorrl.envs import garnet, riverswim
 from actorrl.kernels import chunk, core
 from actorrl.kernels.step import CONSTANT, LOGNORMAL
+from actorrl.runtime import messages as msg
 from actorrl.runtime.agent import AgentCore, Environment
 from actorrl.runtime.clock import TimeGrid
 from actorrl.solve import optimal_gain
@@ -85,11 +86,13 @@ def test_running_ahead_then_cutting_back_equals_running_to_the_cut(mdp, seed, ki
         if snap and kind == CONSTANT:  # a cut at a step's completion (the runtime's case)
             step = ahead.floats[chunk.STEP_TICKS]
             cut = max(final, step * np.floor(cut / step))
-        kept, upload = ahead.cut_and_take(cut)
+        kept, upload, size = ahead.cut_and_take(cut)
         direct.advance(cut, start)
-        kept_direct, upload_direct = direct.cut_and_take(cut)
+        kept_direct, upload_direct, _ = direct.cut_and_take(cut)
         assert kept == kept_direct
         assert msg_equal(upload, upload_direct)
+        # Bernoulli rewards: integral sums, so the kernel counts the encoding exactly
+        assert mdp.deterministic_rewards or size == len(msg.encode(upload))
         _assert_equal(ahead, direct)
         start = ahead.time
     ahead.cut(start)

@@ -38,12 +38,12 @@ def dying_after(kind: type, nth: int):
     class Dying(HttpAgentTransport):
         sent = 0
 
-        async def to_coordinator(self, message: msg.Message) -> None:
+        async def to_coordinator(self, message: msg.Message, size=None) -> None:
             if type(message) is kind:
                 Dying.sent += 1
                 if Dying.sent >= nth:
                     raise Died
-            await super().to_coordinator(message)
+            await super().to_coordinator(message, size)
 
     return Dying
 

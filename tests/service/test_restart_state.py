@@ -75,12 +75,12 @@ def silent_victim(gone: asyncio.Event) -> type[HttpAgentTransport]:
     to answer its first window of ``LOST_EPOCH`` (its machine hangs)."""
 
     class SilentVictim(HttpAgentTransport):
-        async def to_coordinator(self, message: msg.AnyMessage) -> None:
+        async def to_coordinator(self, message: msg.AnyMessage, size=None) -> None:
             if (self.agent == VICTIM and type(message) is msg.Progress
                     and message.epoch == LOST_EPOCH):
                 gone.set()
                 await asyncio.Event().wait()
-            await super().to_coordinator(message)
+            await super().to_coordinator(message, size)
 
     return SilentVictim
 

@@ -118,9 +118,9 @@ def slow_victim() -> type[HttpAgentTransport]:
     changed = asyncio.Condition()
 
     class SlowVictim(HttpAgentTransport):
-        async def to_coordinator(self, message: msg.AnyMessage) -> None:
+        async def to_coordinator(self, message: msg.AnyMessage, size=None) -> None:
             if type(message) is not msg.Progress or message.epoch != KILL_EPOCH:
-                await super().to_coordinator(message)
+                await super().to_coordinator(message, size)
                 return
             if self.agent == VICTIM:
                 nth = posted[VICTIM] + 1
@@ -128,7 +128,7 @@ def slow_victim() -> type[HttpAgentTransport]:
                     with contextlib.suppress(TimeoutError):
                         await asyncio.wait_for(changed.wait_for(
                             lambda: min(posted[:VICTIM] + posted[VICTIM + 1:]) >= nth), 5.0)
-            await super().to_coordinator(message)
+            await super().to_coordinator(message, size)
             async with changed:
                 posted[self.agent] += 1
                 changed.notify_all()

@@ -101,8 +101,10 @@ class Transport(ABC):
         self.accounting = Accounting(protocol)
 
     @abstractmethod
-    async def to_coordinator(self, message: AnyMessage) -> None:
-        """Send ``message`` from an agent to the coordinator."""
+    async def to_coordinator(self, message: AnyMessage, size: int | None = None) -> None:
+        """Send ``message`` from an agent to the coordinator; ``size``, when the sender
+        knows it, is the length of its encoding (a transport that encodes the message
+        counts what it sends instead)."""
 
     @abstractmethod
     async def to_agent(self, agent: int, message: AnyMessage) -> None:

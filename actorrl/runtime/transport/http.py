@@ -71,7 +71,7 @@ class HttpServerTransport(Transport):
     async def agent_inbox(self, agent: int) -> msg.AnyMessage:
         raise NotImplementedError("agents read their events over HTTP")
 
-    async def to_coordinator(self, message: msg.AnyMessage) -> None:
+    async def to_coordinator(self, message: msg.AnyMessage, size: int | None = None) -> None:
         raise NotImplementedError("agents POST their messages over HTTP")
 
     def _append(self, agent: int, message: msg.AnyMessage, data: bytes) -> None:
@@ -178,7 +178,7 @@ class HttpAgentTransport(Transport):
         self.agent = agent
         self.headers["X-Agent-Key"] = key
 
-    async def to_coordinator(self, message: msg.AnyMessage) -> None:
+    async def to_coordinator(self, message: msg.AnyMessage, size: int | None = None) -> None:
         state = self.checkpoint() if type(message) is msg.Counts and self.checkpoint else None
         body = msgspec.json.encode(Envelope(self.agent, self.last_seq, message, state),
                                    enc_hook=msg.encode_hook)

@@ -18,8 +18,8 @@ class QueueTransport(Transport):
         self._coordinator: Mailbox[AnyMessage] = Mailbox()
         self._agents: list[Mailbox[AnyMessage]] = [Mailbox() for _ in range(agents)]
 
-    async def to_coordinator(self, message: AnyMessage) -> None:
-        self.accounting.record(message)
+    async def to_coordinator(self, message: AnyMessage, size: int | None = None) -> None:
+        self.accounting.record(message, size)
         self._coordinator.put(message)
 
     async def to_agent(self, agent: int, message: AnyMessage) -> None:

@@ -1,0 +1,73 @@
+"""Lengths of the JSON encodings of integer tables and counts uploads, compiled.
+
+The byte accounting counts every message with the length of its wire encoding (compact
+JSON). For the integer tables of uploads and policies that length is a matter of counting
+decimal digits, which these kernels do without building any text; the runtime's message
+module adds the fixed parts of each message.
+"""
+
+from __future__ import annotations
+
+import numba as nb
+import numpy as np
+
+EXACT_FLOATS = 2.0**53
+"""Non-negative integral floats below this are encoded as their digits and ``.0``."""
+
+
+@nb.njit(cache=True, inline="always")
+def digits_of(x: int) -> int:
+    """The number of decimal digits of a non-negative integer."""
+    total = 1
+    while x >= 10:
+        x //= 10
+        total += 1
+    return total
+
+
+@nb.njit(cache=True)
+def digit_count(values: np.ndarray) -> int:
+    """The total number of decimal digits of non-negative integers (a 1-d array)."""
+    total = 0
+    for x in values:
+        total += digits_of(x)
+    return total
+
+
+@nb.njit(cache=True, inline="always")
+def _rows_chars(table: np.ndarray) -> int:
+    """What one JSON list of ``table``'s rows (``[x,...,x]`` each) adds to ``[]``."""
+    n, width = table.shape
+    if n == 0:
+        return 0
+    return n * (width + 2) - 1 + digit_count(table.reshape(-1))
+
+
+@nb.njit(cache=True)
+def lists_chars(table: np.ndarray, lengths: np.ndarray) -> int:
+    """What JSON lists of integer lists add to ``[]`` each: ``table``'s rows split into
+    lists of ``lengths`` rows (``n`` rows ``[x,...,x]``, ``n - 1`` commas in each list)."""
+    n, width = table.shape
+    total = n * (width + 2) + digit_count(table.reshape(-1))
+    for length in lengths:
+        if length:
+            total -= 1
+    return total
+
+
+@nb.njit(cache=True)
+def counts_chars(agent: int, steps: int, rows: np.ndarray, pairs: np.ndarray,
+                 sums: np.ndarray) -> int:
+    """The characters an upload of epoch 0 by ``agent`` (``steps`` samples, its ``rows``,
+    ``pairs`` and reward ``sums``) adds to the encoding of ``Counts(0, 0, 0, [], [], [])``,
+    or -1 if a sum is not an integral float in ``[0, 2**53)`` (whose encoding is its
+    digits and ``.0``; other floats are left to the encoder)."""
+    total = 0
+    for x in sums:
+        if not (0.0 <= x < EXACT_FLOATS) or x != np.floor(x):
+            return -1
+        total += digits_of(int(x)) + 3  # "d.0" and a comma (one comma fewer below)
+    if sums.shape[0]:
+        total -= 1
+    return (total + digits_of(agent) + digits_of(steps) - 2 + _rows_chars(rows)
+            + _rows_chars(pairs))
