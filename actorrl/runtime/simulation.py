@@ -37,7 +37,21 @@ async def _run_in_process(plan: RunPlan) -> SimulationResult:
     grid = plan.grid
     actors = [plan.agent(i, env, transport, clock, grid) for i in range(plan.agents)]
     coordinator = plan.coordinator(transport, env=env)
-    tasks = [asyncio.create_task(actor.run()) for actor in actors]
-    log = await coordinator.run()
-    await asyncio.gather(*tasks)
+    agents = [asyncio.create_task(actor.run()) for actor in actors]
+    log = await first_failure_or(asyncio.create_task(coordinator.run()), agents)
     return plan.result(log, transport.accounting, coordinator.server_triggers)
+
+
+async def first_failure_or(main: asyncio.Task, others: list[asyncio.Task]):
+    """``main``'s result once it and ``others`` have all ended; if one of them fails first,
+    the rest are cancelled and its exception is raised (an agent that fails would
+    otherwise leave the coordinator waiting for it forever)."""
+    tasks = [main, *others]
+    done, _ = await asyncio.wait(tasks, return_when=asyncio.FIRST_EXCEPTION)
+    failed = next((t for t in tasks if t in done and t.exception() is not None), None)
+    if failed is not None:
+        for task in tasks:
+            task.cancel()
+        await asyncio.gather(*tasks, return_exceptions=True)
+        raise failed.exception()  # type: ignore[misc]
+    return main.result()
