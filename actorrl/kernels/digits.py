@@ -8,6 +8,8 @@ module adds the fixed parts of each message.
 
 from __future__ import annotations
 
+import math
+
 import numba as nb
 import numpy as np
 
@@ -60,12 +62,12 @@ def counts_chars(agent: int, steps: int, rows: np.ndarray, pairs: np.ndarray,
                  sums: np.ndarray) -> int:
     """The characters an upload of epoch 0 by ``agent`` (``steps`` samples, its ``rows``,
     ``pairs`` and reward ``sums``) adds to the encoding of ``Counts(0, 0, 0, [], [], [])``,
-    or -1 if a sum is not an integral float in ``[0, 2**53)`` (whose encoding is its
+    or -1 if a sum is not an integral float in ``[+0, 2**53)`` (whose encoding is its
     digits and ``.0``; other floats are left to the encoder)."""
     total = 0
     for x in sums:
-        if not (0.0 <= x < EXACT_FLOATS) or x != np.floor(x):
-            return -1
+        if not (0.0 <= x < EXACT_FLOATS) or x != np.floor(x) or math.copysign(1.0, x) < 0:
+            return -1  # (-0.0 is written "-0.0")
         total += digits_of(int(x)) + 3  # "d.0" and a comma (one comma fewer below)
     if sums.shape[0]:
         total -= 1

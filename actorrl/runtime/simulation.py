@@ -38,11 +38,11 @@ async def _run_in_process(plan: RunPlan) -> SimulationResult:
     actors = [plan.agent(i, env, transport, clock, grid) for i in range(plan.agents)]
     coordinator = plan.coordinator(transport, env=env)
     agents = [asyncio.create_task(actor.run()) for actor in actors]
-    log = await first_failure_or(asyncio.create_task(coordinator.run()), agents)
+    log = await result_or_first_failure(asyncio.create_task(coordinator.run()), agents)
     return plan.result(log, transport.accounting, coordinator.server_triggers)
 
 
-async def first_failure_or(main: asyncio.Task, others: list[asyncio.Task]):
+async def result_or_first_failure(main: asyncio.Task, others: list[asyncio.Task]):
     """``main``'s result once it and ``others`` have all ended; if one of them fails first,
     the rest are cancelled and its exception is raised (an agent that fails would
     otherwise leave the coordinator waiting for it forever)."""
