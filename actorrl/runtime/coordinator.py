@@ -15,7 +15,7 @@ speeds); messages, the log and the persistence hooks carry them as simulated tim
 from __future__ import annotations
 
 import asyncio
-import math
+from collections import defaultdict
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import TypeVar
@@ -156,7 +156,9 @@ class Coordinator(PooledSamples):
                     triggers[progress.agent] = grid.ticks(progress.trigger)
             if triggers:
                 target = min(T, min(triggers.values()) + self.latency)
-                active = [i for i in self.everyone if i not in triggers and until < target]
+                if until >= target:  # every agent has run past the cut
+                    break
+                active = [i for i in self.everyone if i not in triggers]
                 if not active:
                     break
                 final, until = until, target
@@ -167,7 +169,10 @@ class Coordinator(PooledSamples):
                 window *= 2.0
                 final, until = until, min(T, until + window)
                 active = list(self.everyone)
-        stops = {i: min(triggers.get(i, math.inf), target) for i in self.everyone}
+        stops = dict.fromkeys(self.everyone, target)
+        for i, trigger in triggers.items():  # an agent that triggered stops at its trigger
+            if trigger < target and i in stops:
+                stops[i] = trigger
         end = max(stops.values())  # every agent has paused: the sync happens now
         if not triggers or end >= T:
             await self._finish(stops if triggers else dict.fromkeys(self.everyone, T))
@@ -179,9 +184,9 @@ class Coordinator(PooledSamples):
         return end
 
     async def _pause(self, stops: dict[int, float], agents: list[int]) -> None:
-        receivers: dict[float, list[int]] = {}  # one broadcast per distinct stop, in O(M)
+        receivers: dict[float, list[int]] = defaultdict(list)  # a broadcast per stop, O(M)
         for i in agents:
-            receivers.setdefault(stops[i], []).append(i)
+            receivers[stops[i]].append(i)
         for stop in sorted(receivers):
             await self.transport.broadcast(receivers[stop],
                                            msg.Pause(self.epoch, self.grid.time(stop)))
@@ -347,10 +352,8 @@ class Coordinator(PooledSamples):
         if len(uploads) == 1:
             self._add(uploads[0])
         elif uploads:  # one compiled call for all: the same sums, added in the same order
-            tables = [msg.count_arrays(counts) for counts in uploads]
-            self.counts.add(np.concatenate([rows for rows, _, _ in tables]),
-                            np.concatenate([pairs for _, pairs, _ in tables]),
-                            np.concatenate([sums for _, _, sums in tables]),
+            rows, pairs, sums = zip(*map(msg.count_arrays, uploads), strict=True)
+            self.counts.add(np.concatenate(rows), np.concatenate(pairs), np.concatenate(sums),
                             sum(counts.steps for counts in uploads))
 
     async def _finish(self, stops: dict[int, float]) -> None:
