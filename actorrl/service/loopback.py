@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import asyncio
 import secrets
+from typing import Any
 
 import aiohttp
 from aiohttp import web
@@ -27,10 +28,20 @@ async def run_over_http(plan: RunPlan, host: str = "127.0.0.1") -> SimulationRes
     try:
         connector = aiohttp.TCPConnector(limit=0)
         async with aiohttp.ClientSession(connector=connector) as session:
-            agents = [asyncio.create_task(run_agent(url, token, session=session))
-                      for _ in range(plan.agents)]
-            await asyncio.gather(*agents)
-            await service.done.wait()
+            agents = asyncio.gather(*(run_agent(url, token, session=session)
+                                      for _ in range(plan.agents)))
+            ended = asyncio.create_task(service.done.wait())
+            try:
+                first: list[asyncio.Future[Any]] = [agents, ended]
+                await asyncio.wait(first, return_when=asyncio.FIRST_COMPLETED)
+                if service.error is not None:  # the coordinator failed: no agent hears more
+                    agents.cancel()
+                    await asyncio.gather(agents, return_exceptions=True)
+                    raise service.error
+                await agents  # an agent's failure is raised here
+                await ended
+            finally:
+                ended.cancel()
     finally:
         await runner.cleanup()
     if service.result is None:

@@ -1,4 +1,5 @@
-"""The in-process actor run: its tasks end together, or fail together."""
+"""An actor run (in process or over loopback HTTP): its tasks end together, or fail
+together."""
 
 from __future__ import annotations
 
@@ -9,6 +10,7 @@ import pytest
 import actorrl
 from actorrl.envs import riverswim
 from actorrl.runtime.agent import AgentCore
+from actorrl.runtime.coordinator import Coordinator
 
 
 def _in_thread(run, timeout: float):
@@ -32,7 +34,9 @@ def _in_thread(run, timeout: float):
     return outcome["result"]
 
 
-def test_an_agent_that_fails_fails_the_run_instead_of_leaving_it_waiting(monkeypatch):
+@pytest.mark.parametrize("transport", ["queue", "http"])
+def test_an_agent_that_fails_fails_the_run_instead_of_leaving_it_waiting(monkeypatch,
+                                                                          transport):
     original = AgentCore.begin_epoch
 
     def failing(self, epoch, *args, **kwargs):
@@ -43,7 +47,25 @@ def test_an_agent_that_fails_fails_the_run_instead_of_leaving_it_waiting(monkeyp
     monkeypatch.setattr(AgentCore, "begin_epoch", failing)
     with pytest.raises(RuntimeError, match="agent 2 broke in epoch 3"):
         _in_thread(lambda: actorrl.simulate(riverswim(6), agents=4, horizon=2000, seed=0,
-                                            engine="actors"), timeout=60)
+                                            engine="actors", transport=transport),
+                   timeout=60)
+
+
+@pytest.mark.parametrize("transport", ["queue", "http"])
+def test_a_coordinator_that_fails_fails_the_run_instead_of_leaving_agents_waiting(
+        monkeypatch, transport):
+    original = Coordinator._synchronize
+
+    async def failing(self, ticks):
+        if len(self.log.times) == 3:
+            raise RuntimeError("the coordinator broke at its fourth sync")
+        return await original(self, ticks)
+
+    monkeypatch.setattr(Coordinator, "_synchronize", failing)
+    with pytest.raises(RuntimeError, match="broke at its fourth sync"):
+        _in_thread(lambda: actorrl.simulate(riverswim(6), agents=3, horizon=2000, seed=0,
+                                            engine="actors", transport=transport),
+                   timeout=60)
 
 
 def test_a_run_whose_tasks_all_end_returns_the_coordinators_result():
