@@ -11,22 +11,15 @@ of wasted (cut-back) steps.
 
 from __future__ import annotations
 
-import argparse
-
-from timing import best_of_interleaved
+from timing import best_of_interleaved, riverswim_options
 
 import actorrl
 from actorrl.envs import riverswim
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--repeat", type=int, default=10)
-    parser.add_argument("--horizon", type=float, default=100_000)
-    parser.add_argument("--agents", type=int, default=16)
-    args = parser.parse_args()
+    args, common = riverswim_options(__doc__.splitlines()[0])
     mdp = riverswim(6)
-    common = {"agents": args.agents, "horizon": args.horizon, "seed": 0}
     mixed = [round(0.5 + 1.5 * i / max(1, args.agents - 1), 1) for i in range(args.agents)]
     runs = {
         "reference": lambda: actorrl.simulate(mdp, engine="reference", **common),

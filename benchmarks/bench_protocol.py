@@ -21,12 +21,11 @@ would reach: a bound on what trimming that Python can give.
 
 from __future__ import annotations
 
-import argparse
 import asyncio
 import time
 
 import numpy as np
-from timing import best_of_interleaved
+from timing import best_of_interleaved, riverswim_options
 
 import actorrl
 from actorrl.envs import riverswim
@@ -36,6 +35,7 @@ from actorrl.runtime.clock import VirtualClock
 from actorrl.runtime.plan import RunPlan
 from actorrl.runtime.transport.mailbox import Mailbox
 from actorrl.runtime.transport.queue import QueueTransport
+from actorrl.simulate import plan_run
 
 
 async def _exchanges(agents: int, exchanges: int) -> float:
@@ -60,23 +60,6 @@ async def _exchanges(agents: int, exchanges: int) -> float:
         box.put(None)
     await asyncio.gather(*tasks)
     return seconds
-
-
-def _plan(mdp, **common) -> RunPlan:
-    """The plan ``simulate`` builds for these arguments (captured from a short run)."""
-    captured: list[RunPlan] = []
-    run = simulation._run_in_process
-
-    async def capture(plan: RunPlan):
-        captured.append(plan)
-        return await run(plan)
-
-    simulation._run_in_process = capture
-    try:
-        actorrl.simulate(mdp, engine="actors", **{**common, "horizon": 10.0})
-    finally:
-        simulation._run_in_process = run
-    return captured[0]
 
 
 def _call_floor(plan: RunPlan, repeat: int = 20_000) -> dict[str, float]:
@@ -125,13 +108,8 @@ def _timed_calls(mdp, common: dict) -> float:
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--repeat", type=int, default=10)
-    parser.add_argument("--horizon", type=float, default=100_000)
-    parser.add_argument("--agents", type=int, default=16)
-    args = parser.parse_args()
+    args, common = riverswim_options(__doc__.splitlines()[0])
     mdp = riverswim(6)
-    common = {"agents": args.agents, "horizon": args.horizon, "seed": 0}
     runs = {engine: (lambda engine=engine: actorrl.simulate(mdp, engine=engine, **common))
             for engine in ("reference", "actors")}
     figures = best_of_interleaved(runs, args.repeat)
@@ -142,7 +120,7 @@ def main() -> None:
     exchanges = res.control_messages["advance"] // m + res.messages["pause"] // m
     floor = min(simulation.run_event_loop(_exchanges(m, exchanges))
                 for _ in range(args.repeat))
-    calls = _call_floor(_plan(mdp, **common))
+    calls = _call_floor(plan_run(mdp, **common))
     advances = res.control_messages["advance"]
     call_floor = (advances * calls["advance"] + res.messages["pause"] * calls["cut_and_take"]
                   + res.messages["policy"] * calls["begin_epoch"])

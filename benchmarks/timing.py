@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import argparse
 import time
 
 
@@ -22,3 +23,14 @@ def best_of_interleaved(runs: dict, repeat: int) -> dict:
 def best_time(fn, repeat: int) -> tuple[float, object]:
     """Best time of ``fn`` over ``repeat`` calls after a warm-up, and its last result."""
     return best_of_interleaved({"run": fn}, repeat)["run"]
+
+
+def riverswim_options(description: str, repeat: int = 10) -> tuple[argparse.Namespace, dict]:
+    """The arguments of a RiverSwim-6 benchmark (``--repeat``, ``--horizon``, ``--agents``)
+    and ``simulate``'s keywords for them (seed 0)."""
+    parser = argparse.ArgumentParser(description=description)
+    parser.add_argument("--repeat", type=int, default=repeat)
+    parser.add_argument("--horizon", type=float, default=100_000)
+    parser.add_argument("--agents", type=int, default=16)
+    args = parser.parse_args()
+    return args, {"agents": args.agents, "horizon": args.horizon, "seed": 0}

@@ -36,25 +36,12 @@ def digit_count(values: np.ndarray) -> int:
     return total
 
 
-@nb.njit(cache=True, inline="always")
-def _rows_chars(table: np.ndarray) -> int:
-    """What one JSON list of ``table``'s rows (``[x,...,x]`` each) adds to ``[]``."""
-    n, width = table.shape
-    if n == 0:
-        return 0
-    return n * (width + 2) - 1 + digit_count(table.reshape(-1))
-
-
 @nb.njit(cache=True)
-def lists_chars(table: np.ndarray, lengths: np.ndarray) -> int:
-    """What JSON lists of integer lists add to ``[]`` each: ``table``'s rows split into
-    lists of ``lengths`` rows (``n`` rows ``[x,...,x]``, ``n - 1`` commas in each list)."""
+def table_chars(table: np.ndarray, lists: int) -> int:
+    """What JSON lists of integer lists add to ``[]`` each: ``table``'s rows (``[x,...,x]``
+    each) split into ``lists`` non-empty lists (``n - 1`` commas inside a list of ``n``)."""
     n, width = table.shape
-    total = n * (width + 2) + digit_count(table.reshape(-1))
-    for length in lengths:
-        if length:
-            total -= 1
-    return total
+    return n * (width + 2) + digit_count(table.reshape(-1)) - lists
 
 
 @nb.njit(cache=True)
@@ -71,5 +58,5 @@ def counts_chars(agent: int, steps: int, rows: np.ndarray, pairs: np.ndarray,
         total += digits_of(int(x)) + 3  # "d.0" and a comma (one comma fewer below)
     if sums.shape[0]:
         total -= 1
-    return (total + digits_of(agent) + digits_of(steps) - 2 + _rows_chars(rows)
-            + _rows_chars(pairs))
+    return (total + digits_of(agent) + digits_of(steps) - 2
+            + table_chars(rows, min(rows.shape[0], 1)) + table_chars(pairs, min(pairs.shape[0], 1)))

@@ -213,7 +213,8 @@ def _counts_chars(heads, rows, row_lengths, pairs, pair_lengths) -> int:
     ``Counts(0, 0, 0, [], [], [])``: the ``heads`` (epoch, agent, steps) of each, and
     their ``rows`` and ``pairs`` (concatenated; ``*_lengths`` rows of each message)."""
     return (digits.digit_count(heads.reshape(-1)) - heads.size
-            + digits.lists_chars(rows, row_lengths) + digits.lists_chars(pairs, pair_lengths))
+            + digits.table_chars(rows, int(np.count_nonzero(row_lengths)))
+            + digits.table_chars(pairs, int(np.count_nonzero(pair_lengths))))
 
 
 LARGE_TABLE = 512
