@@ -17,6 +17,7 @@ from actorrl.kernels import chunk, core
 from actorrl.kernels.step import initial_state, sampling_table, step_table
 from actorrl.runtime import messages as msg
 from actorrl.runtime.clock import TimeGrid, VirtualClock, WallClock
+from actorrl.runtime.runahead import StopHint
 from actorrl.runtime.transport.base import Transport
 
 INITIAL_MARKS = 1 << 10
@@ -289,13 +290,15 @@ class AgentCore:
 
 
 class AgentActor(AgentCore):
-    """Agent ``index`` of a run as an asyncio actor, reacting to the coordinator's messages."""
+    """Agent ``index`` of a run as an asyncio actor, reacting to the coordinator's messages
+    (``hint``: the early-stop hint it shares with the agents of its process, if any)."""
 
     def __init__(self, *args, transport: Transport, clock: VirtualClock | WallClock,
-                 **kwargs) -> None:
+                 hint: StopHint | None = None, **kwargs) -> None:
         super().__init__(*args, **kwargs)
         self.transport = transport
         self.clock = clock
+        self.hint = hint
         self.policies_seen = False
         # the last pause's epoch and replies (with their sizes when known)
         self.answered: tuple[int, list[tuple[msg.SyncRequest | msg.Counts, int | None]]] = (
@@ -307,18 +310,27 @@ class AgentActor(AgentCore):
         send = self.transport.to_coordinator
         realtime = self.clock.realtime
         ticks = self.grid.ticks  # messages carry times on the grid: exact ticks back
+        hint = self.hint
         while True:
             message = await receive()
             if type(message) is msg.Advance:
                 until = ticks(message.until)
-                self.advance(until, ticks(message.final))
-                if realtime:
-                    await self.clock.wait_until(message.until)
                 if message.upload:
+                    self.advance(until, ticks(message.final))
+                    if realtime:
+                        await self.clock.wait_until(message.until)
                     _, counts, size = self.cut_and_take(until)
                     await send(counts, size)
-                else:
-                    await send(self.progress())
+                    continue
+                if hint is None:
+                    self.advance(until, ticks(message.final))
+                else:  # no step after a trigger already found can be kept
+                    self.advance(min(until, hint.get(message.epoch)), ticks(message.final))
+                    if self.trigger_time is not None:
+                        hint.offer(message.epoch, self.trigger_time)
+                if realtime:
+                    await self.clock.wait_until(message.until)
+                await send(self.progress())
             elif type(message) is msg.Pause:
                 if message.epoch != self.answered[0]:
                     kept, counts, size = self.cut_and_take(ticks(message.until))

@@ -2,7 +2,8 @@
 
 Each epoch it broadcasts the policy, then lets the agents run tentative steps in windows
 of simulated time until the earliest triggering step ``tau*`` is known (optimistic
-run-ahead: the window starts at twice the last epoch's length and doubles). Every agent
+run-ahead: :class:`~actorrl.runtime.runahead.Windows`, by default twice the last epoch's
+length, doubling). Every agent
 then keeps its steps completed by ``tau* + L`` (``L`` = 0 for the instant pause; an
 agent that triggers itself before that stops at its own trigger), uploads its counts,
 and the coordinator synchronises as soon as every agent has paused, at the latest stop.
@@ -29,6 +30,7 @@ from actorrl.learn.registry import Learner
 from actorrl.result import policy_dtype
 from actorrl.runtime import messages as msg
 from actorrl.runtime.clock import TimeGrid
+from actorrl.runtime.runahead import WINDOWS, Windows
 from actorrl.runtime.transport.base import Transport
 
 Reply = TypeVar("Reply", msg.SyncRequest, msg.Counts, msg.Progress, msg.Report)
@@ -77,6 +79,7 @@ class Coordinator(PooledSamples):
         learner_params: dict[str, float] | None = None,
         seed: int = 0,
         step_table: tuple[np.ndarray, np.ndarray] | None = None,
+        windows: Windows = WINDOWS,
     ) -> None:
         self.agents = agents
         self.everyone = list(range(agents))  # the live agents
@@ -96,6 +99,11 @@ class Coordinator(PooledSamples):
         self.latency = grid.ticks(latency)
         self.period = grid.ticks(period) if period else None
         self.interleaved = interleaved
+        self.windows = windows
+        # who triggered in the last epoch, earliest first: told of the policy first (in
+        # one process agents run in the order they are woken, and an early trigger
+        # shortens the others' run-ahead: see runahead.StopHint)
+        self.first_triggers: list[int] = []
         self.server_triggers = [0] * agents
         self.max_evi_iterations = max_evi_iterations
         self.learner = learner or registry.get("paper")
@@ -144,7 +152,7 @@ class Coordinator(PooledSamples):
         T = self.horizon_ticks
         grid = self.grid
         triggers: dict[int, float] = {}
-        window = max(2.0 * length, grid.min_window)
+        window = max(self.windows.first * length, grid.min_window)
         until = min(T, start + window)
         active = list(self.everyone)
         final = start  # no cut comes before the end of a window that found no trigger
@@ -166,9 +174,10 @@ class Coordinator(PooledSamples):
                 target = T
                 break
             else:
-                window *= 2.0
+                window *= self.windows.growth
                 final, until = until, min(T, until + window)
                 active = list(self.everyone)
+        self.first_triggers = sorted(triggers, key=triggers.__getitem__)
         stops = dict.fromkeys(self.everyone, target)
         for i, trigger in triggers.items():  # an agent that triggered stops at its trigger
             if trigger < target and i in stops:
@@ -301,7 +310,7 @@ class Coordinator(PooledSamples):
         grid = self.grid
         visits = np.zeros_like(self.reward_sums, dtype=np.int64)
         epoch_start = self.counts.visits.copy()
-        window = max(2.0 * length, grid.min_window)
+        window = max(WINDOWS.first * length, grid.min_window)  # its agents share no hint
         until = min(T, start + window)
         final = start
         while True:
@@ -322,7 +331,7 @@ class Coordinator(PooledSamples):
             if until >= T:
                 await self._finish(dict.fromkeys(self.everyone, T))
                 return None
-            window *= 2.0
+            window *= WINDOWS.growth
             final, until = until, min(T, until + window)
         tau, origin = float(times[order[k]]), int(agents[order[k]])
         self.server_triggers[origin] += 1
@@ -396,7 +405,16 @@ class Coordinator(PooledSamples):
         # the policy as the agents hold it (int64): converted once, not by every agent
         announcement = msg.Policy(self.epoch, time, self.log.policies[-1].astype(np.int64),
                                   self.counts.visits.copy(), fleet)
-        await self.transport.broadcast(self.everyone, announcement)
+        await self.transport.broadcast(self._announcement_order(), announcement)
+
+    def _announcement_order(self) -> list[int]:
+        """The live agents, those that triggered in the last epoch first."""
+        if not self.first_triggers:
+            return self.everyone
+        live = set(self.everyone)
+        first = [i for i in self.first_triggers if i in live]
+        told = set(first)
+        return first + [i for i in self.everyone if i not in told]
 
     def durable_log(self) -> dict:
         """The log as plain data, for a snapshot."""

@@ -19,6 +19,7 @@ from actorrl.runtime import messages as msg
 from actorrl.runtime.agent import AgentActor, Environment
 from actorrl.runtime.clock import TimeGrid
 from actorrl.runtime.coordinator import Coordinator, SyncLog
+from actorrl.runtime.runahead import WINDOWS, StopHint, Windows
 from actorrl.runtime.transport.base import Accounting, Transport
 
 
@@ -116,18 +117,27 @@ class RunPlan(msgspec.Struct, frozen=True, kw_only=True):
         return self.agents, 1
 
     def agent(self, index: int, env: Environment, transport: Transport, clock,
-              grid: TimeGrid | None = None) -> AgentActor:
-        """Agent ``index``'s actor (``grid``: the run's :attr:`grid`, if built already)."""
+              grid: TimeGrid | None = None, hint: StopHint | None = None) -> AgentActor:
+        """Agent ``index``'s actor (``grid``: the run's :attr:`grid`, if built already;
+        ``hint``: the :meth:`stop_hint` of the agents of its process, if they share one)."""
         scale, share = self.trigger(index)
         return AgentActor(index, env, self.seed, self.duration_kind, self.speeds[index],
                           self.sigma, scale, share, np.array(self.checkpoints),
                           report_steps=self.interleaved, grid=grid or self.grid,
-                          fleet_trigger=not self.speed_aware, transport=transport, clock=clock)
+                          fleet_trigger=not self.speed_aware, transport=transport, clock=clock,
+                          hint=hint)
+
+    def stop_hint(self) -> StopHint:
+        """An early-stop hint for agents of this run that share one process."""
+        return StopHint(self.grid.ticks(self.latency))
 
     def coordinator(self, transport: Transport, agent_timeout: float | None = None,
-                    env: Environment | None = None) -> Coordinator:
+                    env: Environment | None = None,
+                    windows: Windows = WINDOWS) -> Coordinator:
         """The run's coordinator (``env``: the run's :meth:`environment`, if built
-        already: the coordinator pools counts by the entries of its step table)."""
+        already: the coordinator pools counts by the entries of its step table;
+        ``windows``: its run-ahead, :data:`~actorrl.runtime.runahead.HINTED_WINDOWS`
+        for agents that share a :meth:`stop_hint`)."""
         env = env or self.environment()
         return Coordinator(
             self.n_states, self.n_actions, self.agents, self.horizon, transport,
@@ -136,7 +146,7 @@ class RunPlan(msgspec.Struct, frozen=True, kw_only=True):
             interleaved=self.interleaved, max_evi_iterations=self.max_evi_iterations,
             agent_timeout=agent_timeout, learner=registry.get(self.learner),
             learner_params=self.learner_params, seed=self.seed,
-            step_table=(env.offsets, env.next_states),
+            step_table=(env.offsets, env.next_states), windows=windows,
         )
 
     def result(self, log: SyncLog, accounting: Accounting, server_triggers: list[int],

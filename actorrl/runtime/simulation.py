@@ -7,6 +7,7 @@ import asyncio
 from actorrl.result import SimulationResult
 from actorrl.runtime.clock import VirtualClock
 from actorrl.runtime.plan import RunPlan
+from actorrl.runtime.runahead import HINTED_WINDOWS
 from actorrl.runtime.transport.queue import QueueTransport
 
 
@@ -35,8 +36,9 @@ async def _run_in_process(plan: RunPlan) -> SimulationResult:
     clock = VirtualClock()
     env = plan.environment()
     grid = plan.grid
-    actors = [plan.agent(i, env, transport, clock, grid) for i in range(plan.agents)]
-    coordinator = plan.coordinator(transport, env=env)
+    hint = plan.stop_hint()  # the agents step one after the other: they share it
+    actors = [plan.agent(i, env, transport, clock, grid, hint) for i in range(plan.agents)]
+    coordinator = plan.coordinator(transport, env=env, windows=HINTED_WINDOWS)
     agents = [asyncio.create_task(actor.run()) for actor in actors]
     log = await result_or_first_failure(asyncio.create_task(coordinator.run()), agents)
     return plan.result(log, transport.accounting, coordinator.server_triggers)
