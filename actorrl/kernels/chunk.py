@@ -164,7 +164,7 @@ def run_chunk(
         s_next = next_states[j]
         k += 1
         if touched[mark + j] == 0:  # first sample of entry j since the upload
-            touched[mark + j] = 1
+            touched[mark + j] = s * n_actions + a + 1  # its pair, plus one
             touched[0] += 1
             touched[touched[0]] = j
         transitions[j] += 1
@@ -268,8 +268,8 @@ def cut_back(
 def new_touched(entries: int) -> np.ndarray:
     """An empty list of touched step-table entries for a table of ``entries`` entries:
     ``touched[0]`` is the list's length ``m``, ``touched[1 : m + 1]`` the entries in the
-    order of their first sample, and ``touched[entries + 1 + j]`` is 1 while entry ``j``
-    is listed (so it is listed once)."""
+    order of their first sample, and ``touched[entries + 1 + j]`` is non-zero while entry
+    ``j`` is listed (so it is listed once): one plus the pair ``s A + a`` that owns it."""
     return np.zeros(2 * entries + 1, dtype=np.int64)
 
 
@@ -283,13 +283,13 @@ def take_touched(offsets: np.ndarray, next_states: np.ndarray, counts: np.ndarra
     mark = touched.shape[0] // 2 + 1
     entries = touched[1:m + 1]
     entries.sort()  # in place: pair-major, next states increasing
-    owners = np.empty(m, dtype=np.int64)  # the pair of each entry, searched once
+    owners = np.empty(m, dtype=np.int64)  # the pair of each entry, as it was listed
     n_rows = 0
     n_pairs = 0
     last_pair = -1
     for q in range(m):
         j = entries[q]
-        pair = np.searchsorted(offsets, j, side="right") - 1
+        pair = touched[mark + j] - 1
         owners[q] = pair
         if counts[j]:
             n_rows += 1

@@ -308,12 +308,15 @@ class AgentActor(AgentCore):
         """Serve messages until :class:`~actorrl.runtime.messages.Finish`."""
         receive = self.transport.agent_receiver(self.index)
         send = self.transport.to_coordinator
+        post = self.transport.agent_poster()  # sends that need no await, if any
         realtime = self.clock.realtime
         ticks = self.grid.ticks  # messages carry times on the grid: exact ticks back
         hint = self.hint
+        Advance, Pause, Policy = msg.Advance, msg.Pause, msg.Policy
         while True:
             message = await receive()
-            if type(message) is msg.Advance:
+            kind = type(message)
+            if kind is Advance:
                 until = ticks(message.until)
                 if message.upload:
                     self.advance(until, ticks(message.final))
@@ -330,15 +333,21 @@ class AgentActor(AgentCore):
                         hint.offer(message.epoch, self.trigger_time)
                 if realtime:
                     await self.clock.wait_until(message.until)
-                await send(self.progress())
-            elif type(message) is msg.Pause:
+                if post is None:
+                    await send(self.progress())
+                else:
+                    post(self.progress())
+            elif kind is Pause:
                 if message.epoch != self.answered[0]:
                     kept, counts, size = self.cut_and_take(ticks(message.until))
                     self.answered = (message.epoch, [(self.sync_request(), None), (counts, size)]
                                      if kept else [(counts, size)])
                 for reply, size in self.answered[1]:  # a pause sent again: the same answer
-                    await send(reply, size)
-            elif type(message) is msg.Policy:
+                    if post is None:
+                        await send(reply, size)
+                    else:
+                        post(reply, size)
+            elif kind is Policy:
                 if message.epoch > self.epoch or not self.policies_seen:
                     self.policies_seen = True  # a re-sent policy (reconnection) is ignored
                     self.begin_epoch(message.epoch, message.policy, message.visits,

@@ -72,10 +72,11 @@ class Accounting:
         ``size`` defaults to the length of the message's encoding (a broadcast object is
         encoded once); control messages are only counted unless a size is given.
         """
+        kind = message.KIND
         if not (message.PROTOCOL and self.protocol):
-            self.control_messages[message.KIND] += copies
+            self.control_messages[kind] += copies
             if size is not None:
-                self.control_bytes[message.KIND] += size * copies
+                self.control_bytes[kind] += size * copies
             return
         if size is None:
             if type(message) is Counts and copies == 1:
@@ -89,8 +90,8 @@ class Accounting:
             if message is not self._last:
                 self._last, self._last_size = message, encoded_size(message)
             size = self._last_size
-        self.messages[message.KIND] += copies
-        self._bytes[message.KIND] += size * copies
+        self.messages[kind] += copies
+        self._bytes[kind] += size * copies
 
 
 class Transport(ABC):
@@ -133,6 +134,11 @@ class Transport(ABC):
         already, else None, without waiting (a transport that cannot tell always says
         None: the coordinator then awaits :meth:`coordinator_receiver`)."""
         return _nothing_yet
+
+    def agent_poster(self) -> Callable[..., None] | None:
+        """A plain callable doing what :meth:`to_coordinator` does, for a transport whose
+        sends never wait (None: sends must be awaited)."""
+        return None
 
     def agent_receiver(self, agent: int) -> Callable[[], Awaitable[AnyMessage]]:
         """A callable awaiting ``agent``'s next message (:meth:`agent_inbox` bound to it;

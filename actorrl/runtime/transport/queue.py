@@ -19,8 +19,15 @@ class QueueTransport(Transport):
         self._agents: list[Mailbox[AnyMessage]] = [Mailbox() for _ in range(agents)]
 
     async def to_coordinator(self, message: AnyMessage, size: int | None = None) -> None:
+        self.post(message, size)
+
+    def post(self, message: AnyMessage, size: int | None = None) -> None:
+        """:meth:`to_coordinator` without a coroutine: a put never waits."""
         self.accounting.record(message, size)
         self._coordinator.put(message)
+
+    def agent_poster(self) -> Callable[..., None]:
+        return self.post
 
     async def to_agent(self, agent: int, message: AnyMessage) -> None:
         self.accounting.record(message)
