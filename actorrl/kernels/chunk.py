@@ -140,6 +140,7 @@ def run_chunk(
     due = (stride - k % stride) % stride  # steps before the next mark (0: this one)
     status = REACHED
     key0 = agent_key(seed, agent)
+    next_check = checkpoints[c] if c < n_check else np.inf  # one comparison a step
     while True:
         if k == capacity:
             status = FULL
@@ -148,10 +149,12 @@ def run_chunk(
         completion = t + _duration(kind, tick, speed, sigma, key)
         if completion > until:
             break
-        while c < n_check and checkpoints[c] < completion:
-            regret[c] = gain * steps - realized
-            pseudo_regret[c] = gain * steps - expected
-            c += 1
+        if completion > next_check:  # checkpoints passed: record them
+            while c < n_check and checkpoints[c] < completion:
+                regret[c] = gain * steps - realized
+                pseudo_regret[c] = gain * steps - expected
+                c += 1
+            next_check = checkpoints[c] if c < n_check else np.inf
         if due == 0:  # the position before every stride-th buffered step
             mark_states[k // stride] = s
             mark_times[k // stride] = t
