@@ -68,8 +68,9 @@ def _carve(dtype, **shapes: tuple[int, ...]) -> dict[str, np.ndarray]:
 class AgentCore:
     """Agent ``index``'s stepping, cut-back, counts and regret records.
 
-    Its times (``advance``, ``cut``, ``trigger_time``) are ticks of the run's ``grid``;
-    ``checkpoints`` are given in simulated time, and so are the times of its messages.
+    Its times (``advance``, ``cut``, ``trigger_time``) and ``checkpoints`` are ticks of
+    the run's ``grid`` (``checkpoints`` is only read: a fleet can share one array); the
+    times of its messages are simulated times.
     """
 
     def __init__(
@@ -108,7 +109,7 @@ class AgentCore:
         # the paper's rule, whose scale is the fleet's size
         self.fleet_trigger = fleet_trigger and trigger_share == 1 and trigger_scale > 0
         self.report_steps = report_steps  # mod-UCRL2: the server checks every step
-        self.checkpoints = grid.ticks_of(checkpoints)
+        self.checkpoints = checkpoints
         first = initial_state(env.initial_cdf, seed, index)
         self.ints = ints["ints"]
         self.ints[:] = first, 0, index, seed, duration_kind, 0
@@ -312,11 +313,9 @@ class AgentActor(AgentCore):
         realtime = self.clock.realtime
         ticks = self.grid.ticks  # messages carry times on the grid: exact ticks back
         hint = self.hint
-        Advance, Pause, Policy = msg.Advance, msg.Pause, msg.Policy
         while True:
             message = await receive()
-            kind = type(message)
-            if kind is Advance:
+            if type(message) is msg.Advance:
                 until = ticks(message.until)
                 if message.upload:
                     self.advance(until, ticks(message.final))
@@ -337,7 +336,7 @@ class AgentActor(AgentCore):
                     await send(self.progress())
                 else:
                     post(self.progress())
-            elif kind is Pause:
+            elif type(message) is msg.Pause:
                 if message.epoch != self.answered[0]:
                     kept, counts, size = self.cut_and_take(ticks(message.until))
                     self.answered = (message.epoch, [(self.sync_request(), None), (counts, size)]
@@ -347,7 +346,7 @@ class AgentActor(AgentCore):
                         await send(reply, size)
                     else:
                         post(reply, size)
-            elif kind is Policy:
+            elif type(message) is msg.Policy:
                 if message.epoch > self.epoch or not self.policies_seen:
                     self.policies_seen = True  # a re-sent policy (reconnection) is ignored
                     self.begin_epoch(message.epoch, message.policy, message.visits,

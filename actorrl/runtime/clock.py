@@ -108,11 +108,7 @@ class TimeGrid:
 
     def step(self, speed: float) -> float:
         """A constant step's duration ``1 / speed`` in ticks (0 for float time)."""
-        if not self.exact:
-            return 0.0
-        ticks = self.per_unit / decimal(speed)
-        assert ticks.denominator == 1, "the grid is built from the speeds' numerators"
-        return float(ticks.numerator)
+        return _step(self.per_unit, float(speed)) if self.exact else 0.0
 
     def before(self, ticks: float) -> float:
         """The latest time strictly before ``ticks`` that a step can complete at."""
@@ -148,6 +144,13 @@ def _build(constant: bool, speeds: tuple[float, ...], horizon: float,
             f"(actorrl.durations.exponential / lognormal)"
         )
     return TimeGrid(d)
+
+
+@functools.lru_cache(maxsize=1024)
+def _step(per_unit: int, speed: float) -> float:
+    ticks = per_unit / decimal(speed)
+    assert ticks.denominator == 1, "the grid is built from the speeds' numerators"
+    return float(ticks.numerator)
 
 
 def _short(n) -> str:

@@ -424,10 +424,11 @@ def simulate_gossip(mdp, *, agents, horizon, seed, durations, latency, n_checkpo
     env = Environment.build(mdp.transitions, mdp.rewards, mdp.initial,
                             mdp.deterministic_rewards, gain)
     checkpoints = checkpoint_times(horizon, n_checkpoints)
+    checkpoint_ticks = grid.ticks_of(checkpoints)  # read only: the peers share them
     parent, children = topology.spanning_tree(0)
     peers = [
         Peer(i, env, seed, durations.kind_code, float(speeds[i]), durations.sigma,
-             agents, 1, checkpoints, neighbors=topology.neighbors[i],
+             agents, 1, checkpoint_ticks, neighbors=topology.neighbors[i],
              parent=parent[i], children=children[i], agents=agents, broadcast=broadcast,
              max_evi_iterations=max_evi_iterations, learner=registry.get(learner),
              learner_params=registry.get(learner).resolve(learner_params), horizon=horizon,

@@ -116,14 +116,24 @@ class RunPlan(msgspec.Struct, frozen=True, kw_only=True):
             return sum(shares), shares[agent]
         return self.agents, 1
 
+    def checkpoint_ticks(self, grid: TimeGrid | None = None) -> np.ndarray:
+        """The checkpoints on the run's grid (``grid``: the run's :attr:`grid`, if built
+        already)."""
+        return (grid or self.grid).ticks_of(self.checkpoints)
+
     def agent(self, index: int, env: Environment, transport: Transport, clock,
-              grid: TimeGrid | None = None, hint: StopHint | None = None) -> AgentActor:
-        """Agent ``index``'s actor (``grid``: the run's :attr:`grid`, if built already;
-        ``hint``: the :meth:`stop_hint` of the agents of its process, if they share one)."""
+              grid: TimeGrid | None = None, hint: StopHint | None = None,
+              checkpoints: np.ndarray | None = None) -> AgentActor:
+        """Agent ``index``'s actor. Agents of one process can share what is built once:
+        ``grid`` (the run's :attr:`grid`), ``hint`` (a :meth:`stop_hint`) and
+        ``checkpoints`` (:meth:`checkpoint_ticks`)."""
         scale, share = self.trigger(index)
+        grid = grid or self.grid
+        if checkpoints is None:
+            checkpoints = self.checkpoint_ticks(grid)
         return AgentActor(index, env, self.seed, self.duration_kind, self.speeds[index],
-                          self.sigma, scale, share, np.array(self.checkpoints),
-                          report_steps=self.interleaved, grid=grid or self.grid,
+                          self.sigma, scale, share, checkpoints,
+                          report_steps=self.interleaved, grid=grid,
                           fleet_trigger=not self.speed_aware, transport=transport, clock=clock,
                           hint=hint)
 

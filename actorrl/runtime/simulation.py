@@ -37,7 +37,9 @@ async def _run_in_process(plan: RunPlan) -> SimulationResult:
     env = plan.environment()
     grid = plan.grid
     hint = plan.stop_hint()  # the agents step one after the other: they share it
-    actors = [plan.agent(i, env, transport, clock, grid, hint) for i in range(plan.agents)]
+    checkpoints = plan.checkpoint_ticks(grid)
+    actors = [plan.agent(i, env, transport, clock, grid, hint, checkpoints)
+              for i in range(plan.agents)]
     coordinator = plan.coordinator(transport, env=env, windows=HINTED_WINDOWS)
     agents = [asyncio.create_task(actor.run()) for actor in actors]
     log = await result_or_first_failure(asyncio.create_task(coordinator.run()), agents)

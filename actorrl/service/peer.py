@@ -19,7 +19,6 @@ import time
 
 import aiohttp
 import msgspec
-import numpy as np
 from aiohttp import web
 
 from actorrl.learn import registry
@@ -139,7 +138,7 @@ def make_peer(plan: RunPlan, index: int, neighbors: dict[int, str]) -> Peer:
     """Peer ``index`` of the run, flooding to ``neighbors``, with its first policy."""
     scale, share = plan.trigger(index)
     peer = Peer(index, plan.environment(), plan.seed, plan.duration_kind,
-                plan.speeds[index], plan.sigma, scale, share, np.array(plan.checkpoints),
+                plan.speeds[index], plan.sigma, scale, share, plan.checkpoint_ticks(),
                 neighbors=tuple(sorted(neighbors)), parent=-1, children=[],
                 agents=plan.agents, broadcast=FLOOD,
                 max_evi_iterations=plan.max_evi_iterations,

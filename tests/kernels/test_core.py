@@ -25,7 +25,7 @@ def _agent(mdp, seed: int, kind: int = CONSTANT, stride: int = chunk.STRIDE,
                             mdp.deterministic_rewards, optimal_gain(mdp))
     grid = TimeGrid(10) if kind == CONSTANT else TimeGrid(1, exact=False)
     agent = AgentCore(1, env, seed, kind, 0.5 if kind == CONSTANT else 1.3, 0.7, 2, 1,
-                      np.array([3.0, 50.0, 400.0]), buffer_size=buffer_size, grid=grid)
+                      grid.ticks_of([3.0, 50.0, 400.0]), buffer_size=buffer_size, grid=grid)
     agent.stride = stride
     agent._bind()
     return agent

@@ -134,7 +134,7 @@ async def periodic_upload(client):
             break
     seq, until = asks[0]["seq"], asks[0]["message"]["until"]
     core = AgentCore(0, plan.environment(), plan.seed, plan.duration_kind, plan.speeds[0],
-                     plan.sigma, *plan.trigger(0), np.array(plan.checkpoints), grid=plan.grid)
+                     plan.sigma, *plan.trigger(0), plan.checkpoint_ticks(), grid=plan.grid)
     core.begin_epoch(0, service.coordinator.log.policies[0], np.zeros((6, 2), dtype=int))
     core.advance(until)
     counts = core.cut_and_take(until)[1]

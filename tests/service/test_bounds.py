@@ -19,7 +19,7 @@ def agent_times(plan, index, until):
     from actorrl.runtime.agent import AgentCore
 
     core = AgentCore(index, plan.environment(), plan.seed, plan.duration_kind,
-                     plan.speeds[index], plan.sigma, 0, 1, np.array(plan.checkpoints),
+                     plan.speeds[index], plan.sigma, 0, 1, plan.checkpoint_ticks(),
                      report_steps=True, grid=plan.grid)
     core.advance(plan.grid.floor(until))
     return np.asarray(core.progress().times)
