@@ -7,9 +7,12 @@ import asyncio
 import numpy as np
 import pytest
 
+import actorrl
+from actorrl.envs import riverswim
 from actorrl.runtime import messages as msg
 from actorrl.runtime.clock import VirtualClock, WallClock
 from actorrl.runtime.transport import QueueTransport
+from actorrl.runtime.transport.base import Transport
 from actorrl.runtime.transport.mailbox import Mailbox
 
 
@@ -44,6 +47,35 @@ async def test_the_queue_transport_polls_its_coordinator_mailbox():
     assert poll() is None
     await transport.to_coordinator(msg.SyncRequest(0, 1, 2.0))
     assert poll() == msg.SyncRequest(0, 1, 2.0) and poll() is None
+
+
+async def test_the_queue_transports_poster_sends_and_counts_as_to_coordinator_does():
+    posted, awaited = QueueTransport(2), QueueTransport(2)
+    post = posted.agent_poster()
+    assert post is not None
+    for message, size in ((msg.SyncRequest(0, 1, 2.0), None), (msg.Progress(0, 1, 3.0), None),
+                          (msg.Counts(0, 1, 2, [[0, 1, 0, 2]], [[0, 1]], [1.0]), 57)):
+        post(message, size)  # no coroutine: delivered at once
+        await awaited.to_coordinator(message, size)
+        assert posted.coordinator_poller()() == message
+        assert awaited.coordinator_poller()() == message
+    assert posted.accounting.messages == awaited.accounting.messages
+    assert posted.accounting.bytes == awaited.accounting.bytes
+    assert posted.accounting.control_messages == awaited.accounting.control_messages == {
+        "progress": 1}
+
+
+def test_agents_that_await_their_sends_run_the_same_as_agents_that_post(monkeypatch):
+    mdp = riverswim(6)
+    posting = actorrl.simulate(mdp, agents=3, horizon=1500, seed=4, engine="actors")
+    monkeypatch.setattr(QueueTransport, "agent_poster", Transport.agent_poster)  # None
+    assert QueueTransport(1).agent_poster() is None
+    awaiting = actorrl.simulate(mdp, agents=3, horizon=1500, seed=4, engine="actors")
+    assert awaiting.exact_times() == posting.exact_times()
+    np.testing.assert_array_equal(awaiting.policies, posting.policies)
+    np.testing.assert_array_equal(awaiting.regret, posting.regret)
+    assert awaiting.messages == posting.messages and awaiting.bytes == posting.bytes
+    assert awaiting.control_messages == posting.control_messages
 
 
 async def test_mailbox_refuses_a_second_consumer():
