@@ -4,23 +4,12 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from trajectory_support import assert_same_trajectory
 
 import actorrl
 from actorrl.envs import gridworld, riverswim
 
 ENVIRONMENTS = {"riverswim6": riverswim(6), "gridworld": gridworld()}
-
-
-def assert_same_trajectory(ref, act):
-    np.testing.assert_array_equal(act.sync_times, ref.sync_times)
-    np.testing.assert_array_equal(act.sync_samples, ref.sync_samples)
-    np.testing.assert_array_equal(act.policies, ref.policies)
-    np.testing.assert_array_equal(act.triggers, ref.triggers)
-    np.testing.assert_array_equal(act.steps, ref.steps)
-    np.testing.assert_array_equal(act.checkpoints, ref.checkpoints)
-    np.testing.assert_allclose(act.regret, ref.regret, rtol=0, atol=1e-9)
-    np.testing.assert_allclose(act.pseudo_regret, ref.pseudo_regret, rtol=0, atol=1e-9)
-    assert act.messages == ref.messages
 
 
 @pytest.mark.parametrize("agents", [1, 4, 16])

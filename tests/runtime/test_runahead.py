@@ -6,10 +6,10 @@ from __future__ import annotations
 import asyncio
 import math
 
-import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from trajectory_support import assert_same_trajectory
 
 import actorrl
 from actorrl.envs import garnet, riverswim
@@ -71,13 +71,7 @@ async def _run(plan, hinted: bool, windows: Windows, transport: QueueTransport):
 
 def _same_run(a, b) -> None:
     assert a.exact_times() == b.exact_times()
-    np.testing.assert_array_equal(a.policies, b.policies)
-    np.testing.assert_array_equal(a.steps, b.steps)
-    np.testing.assert_array_equal(a.triggers, b.triggers)
-    # the expected-reward totals are float sums less the undone steps: residues of 1e-14
-    np.testing.assert_allclose(a.regret, b.regret, rtol=0, atol=1e-9)
-    np.testing.assert_allclose(a.pseudo_regret, b.pseudo_regret, rtol=0, atol=1e-9)
-    assert a.messages == b.messages
+    assert_same_trajectory(a, b)
     assert a.bytes == b.bytes
 
 
