@@ -277,8 +277,8 @@ def new_touched(entries: int) -> np.ndarray:
 
 
 @nb.njit(cache=True)
-def take_touched(offsets: np.ndarray, next_states: np.ndarray, counts: np.ndarray,
-                 reward_sums: np.ndarray, touched: np.ndarray):
+def take_touched(next_states: np.ndarray, counts: np.ndarray, reward_sums: np.ndarray,
+                 touched: np.ndarray):
     """:func:`take_positions` over the entries listed in ``touched`` only, in O(m log m)
     for ``m`` touched entries: the same rows, pairs, sums and total, and the same reset
     (of the touched entries and their pairs, the only non-zero ones), the list emptied."""
@@ -423,8 +423,7 @@ def cut_and_take(
         keep = cut_back(offsets, next_states, cdf, mean_rewards, bernoulli, policy, ints,
                         floats, until, stride, mark_states, mark_times, transitions,
                         reward_sums, checkpoints, progress)
-    rows, pairs, sums, total = take_touched(offsets, next_states, transitions, reward_sums,
-                                            touched)
+    rows, pairs, sums, total = take_touched(next_states, transitions, reward_sums, touched)
     return buffered, keep, rows, pairs, sums, total
 
 

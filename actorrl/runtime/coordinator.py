@@ -3,10 +3,10 @@
 Each epoch it broadcasts the policy, then lets the agents run tentative steps in windows
 of simulated time until the earliest triggering step ``tau*`` is known (optimistic
 run-ahead: :class:`~actorrl.runtime.runahead.Windows`, by default twice the last epoch's
-length, doubling). Every agent
-then keeps its steps completed by ``tau* + L`` (``L`` = 0 for the instant pause; an
-agent that triggers itself before that stops at its own trigger), uploads its counts,
-and the coordinator synchronises as soon as every agent has paused, at the latest stop.
+length, doubling). Every agent then keeps its steps completed by ``tau* + L`` (``L`` = 0
+for the instant pause; an agent that triggers itself before that stops at its own
+trigger), uploads its counts, and the coordinator synchronises as soon as every agent has
+paused, at the latest stop.
 No epoch starts at or after the horizon.
 
 Times are ticks of the run's :class:`~actorrl.runtime.clock.TimeGrid` (exact for constant

@@ -58,7 +58,7 @@ def test_take_touched_equals_take_positions(mdp, seed, density, undone):
     touched[1:len(listed) + 1] = listed
     touched[entries + 1 + listed] = pair[listed] + 1  # as run_chunk lists them
     counts_copy, sums_copy = counts.copy(), sums.copy()
-    got = take_touched(offsets, next_states, counts, sums, touched)
+    got = take_touched(next_states, counts, sums, touched)
     want = take_positions(offsets, next_states, counts_copy, sums_copy)
     for g, w in zip(got, want, strict=True):
         np.testing.assert_array_equal(g, w)
