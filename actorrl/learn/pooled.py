@@ -15,8 +15,6 @@ from functools import cached_property
 
 import numba as nb
 import numpy as np
-from numba.core import types
-from numba.experimental import structref
 
 from actorrl.learn.sparse import support, support_of_positions
 
@@ -92,10 +90,6 @@ class PooledCounts:
         self.positions = np.zeros(next_states.shape, dtype=np.int64)
         self.reward_sums = np.zeros((n_states, n_actions))
         self.visits = np.zeros((n_states, n_actions), dtype=np.int64)
-        # the arrays above in one compiled struct: an upload is added by a call of four
-        # arguments, not nine (numba's dispatch checks each argument's type)
-        self._tables = _tables(offsets, next_states, self.transitions, self.positions,
-                               self.visits, self.reward_sums)
         self.total = 0
         self.exact_positions = True
         """False once a sample reached a next state outside the step table's rows (not
@@ -103,7 +97,8 @@ class PooledCounts:
 
     def add(self, rows: np.ndarray, pairs: np.ndarray, sums: np.ndarray, steps: int) -> None:
         """Add sparse ``[s, a, s_next, count]`` rows and ``[s, a]`` reward sums."""
-        inside = _add_upload(self._tables, rows, pairs, sums)
+        inside = _add_rows(rows, pairs, sums, self.offsets, self.next_states,
+                           self.transitions, self.positions, self.visits, self.reward_sums)
         self.exact_positions = self.exact_positions and inside
         self.total += steps
 
@@ -126,33 +121,6 @@ class PooledCounts:
         """What a learner's ``synchronize`` receives now."""
         return Pooled(self.transitions, self.reward_sums, agents, float(self.total), seed,
                       epoch, max_iter, params, counts=self)
-
-
-@structref.register
-class _PoolTablesType(types.StructRef):
-    def preprocess_fields(self, fields):
-        return tuple((name, types.unliteral(kind)) for name, kind in fields)
-
-
-class _PoolTables(structref.StructRefProxy):
-    """A :class:`PooledCounts`' arrays, as numba sees them (shared, not copied)."""
-
-
-_POOL_FIELDS = ("offsets", "next_states", "transitions", "positions", "visits",
-                "reward_sums")
-structref.define_proxy(_PoolTables, _PoolTablesType, list(_POOL_FIELDS))
-
-
-@nb.njit(cache=True)
-def _tables(offsets, next_states, transitions, positions, visits, reward_sums):
-    return _PoolTables(offsets, next_states, transitions, positions, visits, reward_sums)
-
-
-@nb.njit(cache=True)
-def _add_upload(t, rows, pairs, sums) -> bool:
-    """:func:`_add_rows` into the struct's arrays."""
-    return _add_rows(rows, pairs, sums, t.offsets, t.next_states, t.transitions,
-                     t.positions, t.visits, t.reward_sums)
 
 
 @nb.njit(cache=True)

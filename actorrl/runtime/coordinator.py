@@ -357,8 +357,13 @@ class Coordinator(PooledSamples):
         return boundary
 
     async def _collect_counts(self) -> None:
-        for counts in await self._gather(list(self.everyone), msg.Counts):
-            self._add(counts)
+        uploads = await self._gather(list(self.everyone), msg.Counts)
+        if len(uploads) == 1:
+            self._add(uploads[0])
+        elif uploads:  # one compiled call for all: the same sums, added in the same order
+            rows, pairs, sums = zip(*map(msg.count_arrays, uploads), strict=True)
+            self.counts.add(np.concatenate(rows), np.concatenate(pairs), np.concatenate(sums),
+                            sum(counts.steps for counts in uploads))
 
     async def _finish(self, stops: dict[int, float]) -> None:
         """End the run: every live agent keeps its steps by its stop (ticks) and reports."""
