@@ -116,9 +116,13 @@ def _kl_root(cols: np.ndarray, pv: np.ndarray, lo: int, hi: int, u: np.ndarray, 
             high = x
         else:
             return x
-        step = x - (fx - eps) / dfx
+        # a flat f (the support's values closer than x resolves: nu - u_i all equal in
+        # floats) has no Newton step: bisect
+        step = x - (fx - eps) / dfx if dfx != 0.0 else 0.5 * (low + high)
         if not (low < step < high):
             step = 0.5 * (low + high)
+            if step <= 0.0:  # the midpoint of [0, a subnormal] underflows
+                return high  # > 0, and f(top + high) <= eps
         if abs(step - x) <= 1e-15 * x or high - low <= 1e-15 * high:
             return step
         x = step

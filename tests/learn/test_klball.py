@@ -49,6 +49,8 @@ def test_kl_maximisation_matches_the_dual(problem):
 @given(kl_problems(max_states=3))
 # a ball too small to hold a grid point: p itself is the feasible candidate
 @example((np.array([0.05, 0.95]), 1e-4, np.array([0.0, 0.0])))
+# support values a subnormal apart: f is flat in floats near the root (no Newton step)
+@example((np.array([0.0, 0.5, 0.5]), 1.0, np.array([0.0, 0.0, 5e-324])))
 def test_kl_maximisation_beats_an_optimiser_and_a_simplex_grid(problem):
     p, eps, u = problem
     value = kl_value(p, eps, u)
