@@ -97,20 +97,25 @@ def run(mdp: TabularMDP, config: RunConfig) -> SimulationResult:
     else:
         from actorrl.runtime.simulation import simulate_actors
 
-        result = simulate_actors(plan(mdp, config), transport=config.transport)
+        result = simulate_actors(_plan(mdp, config), transport=config.transport)
     return dataclasses.replace(result, config=config)
 
 
 def plan(mdp: TabularMDP, config: RunConfig) -> RunPlan:
     """The :class:`~actorrl.runtime.plan.RunPlan` of a central run of ``config`` on the
     actor runtime (validated; nothing runs)."""
-    from actorrl.runtime.plan import RunPlan
-
     _check_mdp(mdp)
     config = config.checked()
     if config.mode != "central" or config.engine != "actors":
         raise ValueError("a planned run is a central run on the actor runtime: "
                          "engine='actors', mode='central'")
+    return _plan(mdp, config)
+
+
+def _plan(mdp: TabularMDP, config: RunConfig) -> RunPlan:
+    """:func:`plan` of an MDP and a central actors configuration checked already."""
+    from actorrl.runtime.plan import RunPlan
+
     return RunPlan.build(mdp, config, gain=optimal_gain(mdp))
 
 
