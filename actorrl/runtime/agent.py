@@ -74,7 +74,7 @@ class AgentCore:
     """
 
     # A fleet of thousands takes turns: slots keep each agent's attributes in a few
-    # cache lines (measured: M = 1,024 runs about 5% faster than with a __dict__).
+    # cache lines (measured: M = 1,024 runs about 4% faster than with a __dict__).
     __slots__ = (
         "_advance", "_begin", "_cut", "_cut_and_take", "checkpoints", "delta_rewards",
         "delta_transitions", "env", "epoch", "epoch_start", "epoch_visits", "fleet_trigger",
